@@ -1,0 +1,292 @@
+"""The experiment spec: every setting a researcher changes, validated by pydantic.
+
+Defaults are the paper's values (maple_paper.tex, hyperparameter table) or the original
+code's (shared/reference/maple_reference_notes.md); the field docstrings say which.
+Every model forbids unknown keys so that a typo is an error, not a silently ignored setting.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+Vec3 = tuple[float, float, float]
+
+
+class Strict(BaseModel):
+    """Base model: unknown keys are errors; assignment re-validates."""
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+
+
+class Box(Strict):
+    """An axis-aligned box in world coordinates (metres)."""
+
+    low: Vec3
+    high: Vec3
+
+    @model_validator(mode="after")
+    def _ordered(self) -> Box:
+        for axis, (lo, hi) in enumerate(zip(self.low, self.high, strict=True)):
+            if lo > hi:
+                raise ValueError(f"low[{axis}]={lo} is greater than high[{axis}]={hi}")
+        return self
+
+
+class TaskSpec(Strict):
+    """Which robosuite task to build and how to control it."""
+
+    env: str
+    """robosuite environment name (Lift, Door, ...) or one of ours (Cleanup, PegInsertion)."""
+    kwargs: dict[str, Any] = Field(default_factory=dict)
+    """Extra keyword arguments for the environment's constructor."""
+    robot: str = "Panda"
+    controller: Literal["position_yaw", "position"] = "position_yaw"
+    """position_yaw: atomic action [dx, dy, dz, dyaw, grip]; position: [dx, dy, dz, grip]
+    (Door, Wipe), orientation held at its initial value."""
+    control_freq: int = Field(10, gt=0)
+    """Control steps per simulated second (reference: 10 Hz)."""
+    horizon: int = Field(150, gt=0)
+    """Episode budget in atomic steps (paper: 150, Wipe 300)."""
+    reward_scale: float = Field(5.0, gt=0)
+    """robosuite reward_scale: maximum per-step task reward (paper: 5)."""
+    reward_shaping: bool = True
+    initialization_noise: float = Field(0.02, ge=0)
+    """Std of the Gaussian noise on the initial joint positions (robosuite default 0.02)."""
+    gripper: bool = True
+    """False for tasks whose gripper has no degree of freedom (Wipe): the atomic action then
+    carries no grip entry."""
+    observations: list[str] = Field(
+        default_factory=lambda: [
+            "robot0_eef_pos",
+            "robot0_eef_quat",
+            "robot0_gripper_qpos",
+            "robot0_gripper_qvel",
+            "object-state",
+        ]
+    )
+    """Observation keys concatenated, in order, into the policy's state vector."""
+
+
+class WorkspaceSpec(Strict):
+    """Where primitives may act; parameters in [-1, 1] map linearly through these bounds."""
+
+    bounds: dict[str, Box] = Field(
+        default_factory=lambda: {
+            "reach": Box(low=(-0.30, -0.30, 0.80), high=(0.15, 0.30, 0.95)),
+            "grasp": Box(low=(-0.30, -0.30, 0.80), high=(0.15, 0.30, 0.85)),
+            "push": Box(low=(-0.30, -0.30, 0.80), high=(0.15, 0.30, 0.85)),
+        }
+    )
+    """Named boxes that primitive parameters refer to (reference defaults, table-top)."""
+    position_limits: Box = Box(low=(-0.30, -0.30, 0.75), high=(0.15, 0.30, 1.15))
+    """The controller clips every absolute position goal to this box."""
+    lift_height: float = 0.95
+    """Height of the lift-hover-lower path of table-top reaching (metres, world z)."""
+    yaw_range: tuple[float, float] = (-3.09, -0.05)
+    """Yaw parameter -1..1 maps linearly onto this range (rad, about world z); 0 -> ~-pi/2."""
+
+    @field_validator("yaw_range")
+    @classmethod
+    def _yaw_ordered(cls, v: tuple[float, float]) -> tuple[float, float]:
+        if v[0] > v[1]:
+            raise ValueError(f"yaw_range low {v[0]} is greater than high {v[1]}")
+        return v
+
+
+class LibrarySpec(Strict):
+    """The primitive library, in order; each name is a file primitives/<name>.yaml."""
+
+    names: list[str]
+    exclude: list[str] = Field(default_factory=list)
+    """Names removed from `names` when the spec is resolved (used by the non_atomic
+    baseline, so that it works for every task's library)."""
+    dirs: list[str] = Field(default_factory=list)
+    """Extra folders searched for primitive files before the package's primitives/
+    (relative paths are relative to the spec file that sets them)."""
+
+    @model_validator(mode="after")
+    def _apply_exclude(self) -> LibrarySpec:
+        if self.exclude:
+            kept = [n for n in self.names if n not in set(self.exclude)]
+            object.__setattr__(self, "names", kept)
+            object.__setattr__(self, "exclude", [])
+        if not self.names:
+            raise ValueError("the library is empty: name at least one primitive")
+        if len(set(self.names)) != len(self.names):
+            raise ValueError("the library names a primitive twice")
+        return self
+
+
+class Keypoint(Strict):
+    """A point of interest: a task object's position (plus offset) or a fixed point."""
+
+    object: str | None = None
+    """Name of something the task exposes (see `maple_cli.envs` keypoint names)."""
+    point: Vec3 | None = None
+    """A fixed world point, instead of an object."""
+    offset: Vec3 = (0.0, 0.0, 0.0)
+    fix: tuple[float | None, float | None, float | None] = (None, None, None)
+    """Axes set to a constant after the offset (e.g. a peg's xy at z 0.95)."""
+
+    @model_validator(mode="after")
+    def _one_source(self) -> Keypoint:
+        if (self.object is None) == (self.point is None):
+            raise ValueError("a keypoint names exactly one of `object` or `point`")
+        return self
+
+
+class AffordanceGroup(Strict):
+    """Keypoints of one primitive group; `keypoints: none` means score 1, `[]` means 0."""
+
+    keypoints: list[Keypoint] | Literal["none"] = "none"
+    threshold: float | tuple[float, float, float] = 0.06
+    """Box half-width around a keypoint inside which the score is 1 (scalar or per axis)."""
+
+    @field_validator("threshold")
+    @classmethod
+    def _non_negative(cls, v: float | tuple[float, float, float]) -> Any:
+        vals = (v,) if isinstance(v, float | int) else v
+        if any(x < 0 for x in vals):
+            raise ValueError("thresholds must be >= 0")
+        return v
+
+
+class AffordanceSpec(Strict):
+    """The affordance term: reward -= scale * (1 - score), score from the call's start."""
+
+    scale: float = Field(15.0, ge=0)
+    """Penalty factor in env reward units (reference aff_penalty_fac 15 = lambda 3 x
+    reward_scale 5). 0 disables the term."""
+    sharpness: float = Field(10.0, gt=0)
+    """Score = 1 - tanh(sharpness * L1 distance outside the threshold box) (reference: 10)."""
+    groups: dict[str, AffordanceGroup] = Field(default_factory=dict)
+    """Per affordance group (reach, grasp, push, ...); a group not listed scores 1."""
+
+
+class EntropySchedule(Strict):
+    """High entropy targets for the first epochs (paper: 600k atomic steps = 200 epochs)."""
+
+    epochs: int = Field(200, ge=0)
+    task_factor: float = Field(0.97, ge=0)
+    """Task-policy target = task_factor * log k while the schedule is on."""
+    param_target: float = 0.0
+    """Parameter-policy target while the schedule is on."""
+
+
+class AgentSpec(Strict):
+    """Hierarchical SAC hyperparameters (paper Table of hyperparameters)."""
+
+    method: Literal["maple", "flat", "open_loop"] = "maple"
+    """maple: parameters conditioned on the primitive; flat: primitive and parameters sampled
+    independently; open_loop: the task policy sees only the call index within the episode."""
+    hidden_sizes: list[int] = Field(default_factory=lambda: [256, 256])
+    lr: float = Field(3e-5, gt=0)
+    """Adam learning rate of all networks and both temperatures."""
+    batch_size: int = Field(1024, gt=0)
+    buffer_size: int = Field(1_000_000, gt=0)
+    tau: float = Field(1e-3, gt=0, le=1)
+    """Polyak rate of the target critics, per gradient step."""
+    gamma: float = Field(0.99, ge=0, le=1)
+    """Discount per primitive call (not per atomic step), as the reference."""
+    reward_scale: float = Field(1.0, gt=0)
+    """Multiplier on the stored reward in the critic target (the env's own scale is
+    task.reward_scale)."""
+    task_entropy_factor: float = Field(0.5, ge=0)
+    """Task-policy entropy target = factor * log k (paper 0.5; PegInsertion 0.375)."""
+    param_entropy_target: float | None = None
+    """Parameter-policy entropy target; null means -max_a d_a (paper)."""
+    high_entropy: EntropySchedule = Field(default_factory=EntropySchedule)
+    logits_clamp: float = Field(10.0, gt=0)
+    log_std_bounds: tuple[float, float] = (-20.0, 2.0)
+    init_w: float = Field(1e-3, gt=0)
+    """Uniform init range of the policies' last layers."""
+    max_calls: int = Field(150, gt=0)
+    """open_loop only: size of the call-index one-hot input (at most horizon calls)."""
+
+
+class TrainSpec(Strict):
+    """How long to train: epochs of exploration then gradient steps (Algorithm 1)."""
+
+    epochs: int = Field(1000, ge=1)
+    warmup_steps: int = Field(30_000, ge=0)
+    """Atomic steps collected with the initial policy before any gradient step."""
+    expl_steps_per_epoch: int = Field(3000, ge=1)
+    """Atomic steps of exploration per epoch."""
+    train_steps_per_epoch: int = Field(1000, ge=0)
+    """Gradient steps per epoch."""
+    checkpoint_every: int = Field(10, ge=1)
+    """Epochs between checkpoints (one is always written at the end)."""
+
+
+class EvalSpec(Strict):
+    """Evaluation with the deterministic policy (argmax primitive, tanh of the mean)."""
+
+    every: int = Field(10, ge=1)
+    """Epochs between evaluations (paper: every 30k atomic steps = 10 epochs)."""
+    episodes: int = Field(20, ge=1)
+    final_episodes: int = Field(20, ge=1)
+    """Episodes of the final evaluation, the figure the report tabulates."""
+
+
+class LoggingSpec(Strict):
+    """What the runner writes besides metrics and checkpoints."""
+
+    mcap: bool = True
+    atomic_poses: bool = True
+    """Log the end-effector (and object) pose at every atomic step."""
+    train_episodes_every: int = Field(1, ge=0)
+    """Log every n-th exploration episode (0: none); evaluation episodes are always logged."""
+    segment_epochs: int = Field(1, ge=1)
+    """Epochs per MCAP segment file (a kill loses at most the open segment)."""
+
+
+class ExperimentSpec(Strict):
+    """One (task, method, seed) experiment, fully resolved."""
+
+    name: str
+    """Short name; the run folder is runs/<name>/<baseline>/seed_<seed>/."""
+    description: str = ""
+    baseline: str = "maple"
+    """Which baseline's overrides were applied (set by the loader)."""
+    task: TaskSpec
+    workspace: WorkspaceSpec = Field(default_factory=WorkspaceSpec)
+    library: LibrarySpec
+    affordances: AffordanceSpec = Field(default_factory=AffordanceSpec)
+    agent: AgentSpec = Field(default_factory=AgentSpec)
+    train: TrainSpec = Field(default_factory=TrainSpec)
+    eval: EvalSpec = Field(default_factory=EvalSpec)
+    logging: LoggingSpec = Field(default_factory=LoggingSpec)
+    seed: int = Field(0, ge=0)
+    device: Literal["cpu", "cuda", "auto"] = "auto"
+
+    def task_entropy_target(self, k: int, epoch: int) -> float:
+        """Task-policy entropy target at `epoch` (0-based), with the high-entropy schedule."""
+        if k <= 1:
+            return 0.0
+        factor = self.agent.task_entropy_factor
+        if epoch < self.agent.high_entropy.epochs:
+            factor = self.agent.high_entropy.task_factor
+        return factor * math.log(k)
+
+
+class BaselineSpec(Strict):
+    """A named set of overrides applied on top of a task spec (specs/baselines.yaml)."""
+
+    description: str = ""
+    overrides: dict[str, Any] = Field(default_factory=dict)
+
+
+class BaselinesFile(Strict):
+    baselines: dict[str, BaselineSpec]
+
+
+class BudgetsFile(Strict):
+    """Named training budgets (smoke, quick, paper) as overrides (specs/budgets.yaml)."""
+
+    budgets: dict[str, BaselineSpec]
+
+
+PositiveInt = Annotated[int, Field(gt=0)]
