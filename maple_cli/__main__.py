@@ -1,0 +1,3 @@
+from maple_cli.cli import main
+
+main()
