@@ -145,12 +145,19 @@ class AffordanceGroup(Strict):
     threshold: float | tuple[float, float, float] = 0.06
     """Box half-width around a keypoint inside which the score is 1 (scalar or per axis)."""
 
-    @field_validator("threshold")
+    @field_validator("threshold", mode="before")
     @classmethod
-    def _non_negative(cls, v: float | tuple[float, float, float]) -> Any:
-        vals = (v,) if isinstance(v, float | int) else v
-        if any(x < 0 for x in vals):
-            raise ValueError("thresholds must be >= 0")
+    def _scalar_or_three(cls, v: Any) -> Any:
+        if isinstance(v, list | tuple):
+            if len(v) != 3:
+                raise ValueError(f"a per-axis threshold needs 3 values (x, y, z), got {len(v)}")
+            vals = v
+        elif isinstance(v, int | float) and not isinstance(v, bool):
+            vals = [v]
+        else:
+            raise ValueError("expected a number or a list of 3 numbers")
+        if any(not isinstance(x, int | float) or x < 0 for x in vals):
+            raise ValueError("thresholds must be numbers >= 0")
         return v
 
 

@@ -1,0 +1,434 @@
+"""Loading specs from YAML with file:line:col kept through inheritance and overrides.
+
+Resolution order, each a deep merge on top of the previous (mappings merge key by key;
+lists and scalars replace):
+
+1. the `extends:` chain, parents first (paths relative to the file that names them);
+2. the baseline's `overrides` from `baselines.yaml`;
+3. the budget's `overrides` from `budgets.yaml`;
+4. `--set dotted.key=VALUE` arguments, VALUE parsed as a YAML scalar or flow value.
+
+`baselines.yaml` and `budgets.yaml` are looked up beside the spec, then in the project's
+`specs/` folder. Every value remembers where it was written, so a validation error names
+the file, line and column that set it.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pydantic import BaseModel, ValidationError
+
+from maple_cli.spec.primitive import PrimitiveSpec
+from maple_cli.spec.schema import BaselinesFile, BudgetsFile, ExperimentSpec
+
+PROJECT_ROOT = Path(__file__).resolve().parents[2]
+SPECS_DIR = PROJECT_ROOT / "specs"
+PRIMITIVES_DIR = PROJECT_ROOT / "primitives"
+LOADER_KEYS = ("extends", "abstract")
+"""Top-level keys the loader consumes: `extends: parent.yaml`; `abstract: true` marks a
+file of shared defaults that is validated section by section but never run."""
+
+Path_ = tuple[Any, ...]
+
+
+@dataclass(frozen=True)
+class Mark:
+    """Where a value was written."""
+
+    file: str
+    line: int
+    col: int
+
+    def __str__(self) -> str:
+        return f"{self.file}:{self.line}:{self.col}" if self.line else self.file
+
+
+class SpecError(Exception):
+    """Bad input in a spec, a primitive or an override; `errors` are one-line messages."""
+
+    def __init__(self, errors: Sequence[str]):
+        self.errors = list(errors)
+        super().__init__("\n".join(self.errors))
+
+
+@dataclass
+class Located:
+    """A plain YAML value plus the Mark of every path inside it."""
+
+    data: Any
+    marks: dict[Path_, Mark]
+
+
+def _dotted(path: Path_) -> str:
+    return ".".join(str(p) for p in path) or "(root)"
+
+
+def _to_python(node: yaml.Node, file: str, path: Path_, marks: dict[Path_, Mark]) -> Any:
+    if isinstance(node, yaml.MappingNode):
+        out: dict[Any, Any] = {}
+        for key_node, value_node in node.value:
+            key = (
+                yaml.SafeLoader(str(key_node.value)).get_single_data()
+                if isinstance(key_node, yaml.ScalarNode)
+                else None
+            )
+            if key is None or isinstance(key, dict | list):
+                m = key_node.start_mark
+                raise SpecError(
+                    [
+                        f"{file}:{m.line + 1}:{m.column + 1}: "
+                        f"{_dotted(path)}: keys must be plain names"
+                    ]
+                )
+            if key in out:
+                m = key_node.start_mark
+                raise SpecError(
+                    [f"{file}:{m.line + 1}:{m.column + 1}: {_dotted((*path, key))}: duplicate key"]
+                )
+            m = key_node.start_mark
+            marks[(*path, key)] = Mark(file, m.line + 1, m.column + 1)
+            out[key] = _to_python(value_node, file, (*path, key), marks)
+        return out
+    if isinstance(node, yaml.SequenceNode):
+        items = []
+        for i, item in enumerate(node.value):
+            m = item.start_mark
+            marks[(*path, i)] = Mark(file, m.line + 1, m.column + 1)
+            items.append(_to_python(item, file, (*path, i), marks))
+        return items
+    constructor = yaml.SafeLoader("")
+    return constructor.construct_object(node, deep=True)
+
+
+def read_yaml(path: Path) -> Located:
+    """Parse one YAML file into a Located mapping; any problem is a SpecError."""
+    file = str(path)
+    if not path.exists():
+        raise SpecError([f"{file}:1:1: (file): no such file; check the path"])
+    if path.is_dir():
+        raise SpecError([f"{file}:1:1: (file): is a directory; give a .yaml file"])
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SpecError([f"{file}:1:1: (file): cannot be read ({exc})"]) from None
+    try:
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.MarkedYAMLError as exc:
+        m = exc.problem_mark or exc.context_mark
+        where = f"{m.line + 1}:{m.column + 1}" if m else "1:1"
+        raise SpecError([f"{file}:{where}: yaml: {exc.problem or exc.context}"]) from None
+    except yaml.YAMLError as exc:
+        raise SpecError([f"{file}:1:1: yaml: {exc}"]) from None
+    if node is None:
+        raise SpecError([f"{file}:1:1: (root): the file is empty; it needs a YAML mapping"])
+    marks: dict[Path_, Mark] = {
+        (): Mark(file, node.start_mark.line + 1, node.start_mark.column + 1)
+    }
+    try:
+        data = _to_python(node, file, (), marks)
+    except yaml.YAMLError as exc:
+        raise SpecError([f"{file}:1:1: yaml: {exc}"]) from None
+    if not isinstance(data, dict):
+        raise SpecError(
+            [
+                f"{marks[()]}: (root): expected a mapping of keys to values, "
+                f"got {type(data).__name__}"
+            ]
+        )
+    return Located(data, marks)
+
+
+def merge(base: Located, top: Located) -> Located:
+    """Deep-merge `top` onto `base`: mappings merge, everything else replaces."""
+    data = copy.deepcopy(base.data)
+    marks = dict(base.marks)
+
+    def walk(dst: dict, src: dict, path: Path_) -> None:
+        for key, value in src.items():
+            p = (*path, key)
+            if isinstance(value, dict) and isinstance(dst.get(key), dict):
+                if p in top.marks:
+                    marks[p] = top.marks[p]
+                walk(dst[key], value, p)
+                continue
+            for old in [m for m in marks if m[: len(p)] == p]:
+                del marks[old]
+            dst[key] = copy.deepcopy(value)
+            marks.update({m: v for m, v in top.marks.items() if m[: len(p)] == p})
+
+    walk(data, top.data, ())
+    return Located(data, marks)
+
+
+def _resolve_extends(path: Path, stack: tuple[Path, ...] = ()) -> Located:
+    key = path.resolve()
+    if key in stack:
+        chain = " -> ".join(p.name for p in (*stack, key))
+        raise SpecError([f"{path}:1:1: extends: cycle of parents ({chain}); remove one `extends`"])
+    own = read_yaml(path)
+    parent = own.data.get("extends")
+    if parent is None:
+        return own
+    mark = own.marks.get(("extends",), Mark(str(path), 1, 1))
+    if not isinstance(parent, str):
+        raise SpecError([f"{mark}: extends: expected a file name, got {parent!r}"])
+    parent_path = path.parent / parent
+    if not parent_path.is_file():
+        raise SpecError(
+            [
+                f"{mark}: extends: parent '{parent}' not found "
+                f"(looked for {parent_path}); fix the path"
+            ]
+        )
+    base = _resolve_extends(parent_path, (*stack, key))
+    base.data.pop("abstract", None)
+    merged = merge(base, own)
+    merged.data.pop("extends", None)
+    return merged
+
+
+def _overrides_from_set(items: Iterable[str]) -> Located:
+    data: dict[str, Any] = {}
+    marks: dict[Path_, Mark] = {}
+    for item in items:
+        where = Mark(f"--set {item}", 0, 0)
+        key, sep, raw = item.partition("=")
+        if not sep or not key.strip():
+            raise SpecError([f"{where}: (set): expected dotted.key=VALUE"])
+        try:
+            value = yaml.safe_load(raw) if raw.strip() else None
+        except yaml.YAMLError:
+            raise SpecError([f"{where}: {key}: the value is not valid YAML"]) from None
+        parts = key.strip().split(".")
+        node = data
+        for i, part in enumerate(parts):
+            marks[tuple(parts[: i + 1])] = where
+            if i == len(parts) - 1:
+                node[part] = value
+            else:
+                node = node.setdefault(part, {})
+                if not isinstance(node, dict):
+                    raise SpecError([f"{where}: {key}: '{part}' was set to a value above"])
+    return Located(data, marks)
+
+
+def _nested(named: Located, name: str, section: str, file: Path) -> Located:
+    """The `overrides` of entry `name` of a baselines/budgets file, as a Located."""
+    entries = named.data.get(section) or {}
+    if name not in entries:
+        known = ", ".join(sorted(entries)) or "none"
+        raise SpecError(
+            [f"{file}:1:1: {section}: unknown {section[:-1]} '{name}' (known: {known})"]
+        )
+    prefix = (section, name, "overrides")
+    data = (entries[name] or {}).get("overrides") or {}
+    marks = {m[len(prefix) :]: v for m, v in named.marks.items() if m[: len(prefix)] == prefix}
+    return Located(copy.deepcopy(data), marks)
+
+
+def find_sidecar(spec_path: Path, name: str) -> Path:
+    """baselines.yaml / budgets.yaml beside the spec, else the project's specs/ folder."""
+    beside = spec_path.parent / name
+    return beside if beside.is_file() else SPECS_DIR / name
+
+
+def format_errors(exc: ValidationError, located: Located, fallback: str) -> list[str]:
+    """Turn pydantic errors into FILE:LINE:COL: field.path: message lines.
+
+    pydantic's locations also hold union-member tags ('float', 'list[Keypoint]'): parts
+    that are not in the data are skipped, except a missing field's own name.
+    """
+    seen: set[str] = set()
+    lines = []
+    for err in exc.errors(include_url=False):
+        loc = tuple(err["loc"])
+        path: Path_ = ()
+        node: Any = located.data
+        for i, part in enumerate(loc):
+            if (
+                isinstance(node, dict)
+                and part in node
+                or isinstance(node, list)
+                and isinstance(part, int)
+                and part < len(node)
+            ):
+                node = node[part]
+                path = (*path, part)
+            elif err["type"] == "missing" and i == len(loc) - 1:
+                path = (*path, part)
+        probe = path
+        while probe and probe not in located.marks:
+            probe = probe[:-1]
+        mark = located.marks.get(probe) or located.marks.get(()) or Mark(fallback, 1, 1)
+        msg = err["msg"]
+        if err["type"] == "extra_forbidden":
+            msg = "unknown key; remove it or check its spelling"
+        elif err["type"] == "missing":
+            msg = "required field is missing"
+        key = f"{mark}: {_dotted(path)}"
+        if any(key.startswith(k) for k in seen):
+            continue  # one message per field: the first member of a failed union
+        seen.add(key)
+        lines.append(f"{key}: {msg}")
+    return lines
+
+
+def _validate(model: type[BaseModel], located: Located, fallback: str) -> Any:
+    try:
+        return model.model_validate(located.data)
+    except ValidationError as exc:
+        raise SpecError(format_errors(exc, located, fallback)) from None
+
+
+def resolve_spec(
+    path: str | Path,
+    baseline: str = "maple",
+    budget: str | None = None,
+    overrides: Sequence[str] = (),
+) -> Located:
+    """The merged spec data (before validation), with marks."""
+    path = Path(path)
+    located = _resolve_extends(path)
+    if located.data.pop("abstract", False):
+        raise SpecError(
+            [
+                f"{path}:1:1: abstract: this file holds shared defaults and is "
+                f"not a runnable spec; run a spec that extends it"
+            ]
+        )
+    located.data.setdefault("name", path.stem)
+    located.marks.setdefault(("name",), Mark(str(path), 1, 1))
+    for section, name in (("baselines", baseline), ("budgets", budget)):
+        if name is None:
+            continue
+        side = find_sidecar(path, f"{section}.yaml")
+        side_loc = read_yaml(side)
+        located = merge(located, _nested(side_loc, name, section, side))
+    located.data["baseline"] = baseline
+    located = merge(located, _overrides_from_set(overrides))
+    _absolute_library_dirs(located)
+    return located
+
+
+def _absolute_library_dirs(located: Located) -> None:
+    dirs = (located.data.get("library") or {}).get("dirs")
+    if not isinstance(dirs, list):
+        return
+    for i, d in enumerate(dirs):
+        mark = located.marks.get(("library", "dirs", i))
+        if isinstance(d, str) and mark and not Path(d).is_absolute():
+            base = Path(mark.file).parent if Path(mark.file).exists() else Path.cwd()
+            dirs[i] = str((base / d).resolve())
+
+
+def load_spec(
+    path: str | Path,
+    baseline: str = "maple",
+    budget: str | None = None,
+    overrides: Sequence[str] = (),
+) -> ExperimentSpec:
+    """Load, merge and validate a spec; its library must resolve to primitive files."""
+    located = resolve_spec(path, baseline, budget, overrides)
+    spec = _validate(ExperimentSpec, located, str(path))
+    errors = []
+    for i, name in enumerate(spec.library.names):
+        try:
+            _find_primitive(name, spec.library.dirs)
+        except FileNotFoundError as exc:
+            mark = _library_mark(located, name, i) or Mark(str(path), 1, 1)
+            errors.append(f"{mark}: library.names: {exc}")
+    if errors:
+        raise SpecError(errors)
+    load_library(spec)
+    return spec
+
+
+def _library_mark(located: Located, name: str, fallback_index: int) -> Mark | None:
+    names = (located.data.get("library") or {}).get("names") or []
+    index = names.index(name) if name in names else fallback_index
+    return located.marks.get(("library", "names", index)) or located.marks.get(("library", "names"))
+
+
+def primitive_dirs(extra: Sequence[str] = ()) -> list[Path]:
+    """Folders searched for primitive files, in order."""
+    return [*(Path(d) for d in extra), PRIMITIVES_DIR]
+
+
+def _find_primitive(name: str, extra: Sequence[str] = ()) -> Path:
+    for folder in primitive_dirs(extra):
+        candidate = folder / f"{name}.yaml"
+        if candidate.is_file():
+            return candidate
+    looked = ", ".join(str(d) for d in primitive_dirs(extra))
+    raise FileNotFoundError(
+        f"unknown primitive '{name}' (no {name}.yaml in {looked}); add the file or fix the name"
+    )
+
+
+def load_primitive(path: str | Path) -> PrimitiveSpec:
+    """Load and validate one primitive file; its `name` must match the file name."""
+    path = Path(path)
+    located = read_yaml(path)
+    prim = _validate(PrimitiveSpec, located, str(path))
+    if prim.name != path.stem:
+        mark = located.marks.get(("name",), Mark(str(path), 1, 1))
+        raise SpecError(
+            [
+                f"{mark}: name: '{prim.name}' differs from the file name "
+                f"'{path.stem}'; make them equal"
+            ]
+        )
+    return prim
+
+
+def load_library(spec: ExperimentSpec) -> list[PrimitiveSpec]:
+    """The spec's primitives, in library order."""
+    return [load_primitive(_find_primitive(n, spec.library.dirs)) for n in spec.library.names]
+
+
+def primitive_path(name: str, extra: Sequence[str] = ()) -> Path:
+    """The file a primitive name resolves to."""
+    return _find_primitive(name, extra)
+
+
+# A minimal spec that override files are checked against (their keys must exist).
+_PROBE = {"name": "probe", "task": {"env": "Lift"}, "library": {"names": ["atomic", "reach"]}}
+
+
+def validate_file(path: str | Path) -> str:
+    """Validate any project YAML file by its kind; returns the kind, raises SpecError."""
+    path = Path(path)
+    located = read_yaml(path)
+    data = located.data
+    if "program" in data:
+        load_primitive(path)
+        return "primitive"
+    for section, model in (("baselines", BaselinesFile), ("budgets", BudgetsFile)):
+        if section in data:
+            _validate(model, located, str(path))
+            errors = []
+            for name in data[section] or {}:
+                probe = merge(
+                    Located(copy.deepcopy(_PROBE), {}), _nested(located, name, section, path)
+                )
+                try:
+                    _validate(ExperimentSpec, probe, str(path))
+                except SpecError as exc:
+                    errors.extend(exc.errors)
+            if errors:
+                raise SpecError(errors)
+            return section[:-1]
+    resolved = _resolve_extends(path)
+    if resolved.data.get("abstract"):
+        resolved.data.pop("abstract")
+        probe = merge(Located(copy.deepcopy(_PROBE), {}), resolved)
+        _validate(ExperimentSpec, probe, str(path))
+        return "defaults"
+    load_spec(path)
+    return "spec"

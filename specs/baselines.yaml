@@ -1,0 +1,23 @@
+# The methods of the paper's comparison, as overrides of any task spec.
+# `maple run SPEC --baseline NAME` and `maple sweep --baselines all` read this file.
+baselines:
+  maple:
+    description: MAPLE, the hierarchical policy over the full library with affordances.
+    overrides: {}
+  atomic:
+    description: Plain SAC on the atomic action (library = [atomic]), no affordance term.
+    overrides:
+      library: {names: [atomic]}
+      affordances: {scale: 0.0}
+  flat:
+    description: Primitive and parameters sampled independently (one parameter head).
+    overrides:
+      agent: {method: flat}
+  open_loop:
+    description: The task policy sees only the call index within the episode.
+    overrides:
+      agent: {method: open_loop}
+  non_atomic:
+    description: MAPLE with the atomic primitive removed from the library.
+    overrides:
+      library: {exclude: [atomic]}
