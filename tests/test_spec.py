@@ -1,0 +1,206 @@
+"""The spec schema and loader: every shipped file validates; broken inputs fail clearly."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from maple_cli.spec.loader import SpecError, load_library, load_spec, resolve_spec
+from maple_cli.spec.schema import ExperimentSpec
+
+ROOT = Path(__file__).resolve().parents[1]
+TASK_SPECS = sorted(
+    p for p in (ROOT / "specs").glob("*.yaml")
+    if p.stem not in {"defaults", "baselines", "budgets"}
+)
+BASELINES = ["maple", "atomic", "flat", "open_loop", "non_atomic"]
+
+
+def maple(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "maple_cli", *args], cwd=cwd, capture_output=True, text=True
+    )
+
+
+def test_all_eight_tasks_have_specs() -> None:
+    assert {p.stem for p in TASK_SPECS} >= {
+        "lift", "door", "pick_place_can", "wipe", "stack", "nut_assembly", "cleanup",
+        "peg_insertion",
+    }
+
+
+@pytest.mark.parametrize("baseline", BASELINES)
+@pytest.mark.parametrize("spec_path", TASK_SPECS, ids=lambda p: p.stem)
+def test_every_task_resolves_under_every_baseline(spec_path: Path, baseline: str) -> None:
+    spec = load_spec(spec_path, baseline=baseline)
+    assert spec.baseline == baseline
+    names = spec.library.names
+    if baseline == "atomic":
+        assert names == ["atomic"] and spec.affordances.scale == 0
+    elif baseline == "non_atomic":
+        assert "atomic" not in names and len(names) >= 2
+    else:
+        assert names[0] == "atomic"
+        assert spec.affordances.scale == 15.0
+    assert len(load_library(spec)) == len(names)
+
+
+def test_paper_hyperparameters_are_the_defaults() -> None:
+    spec = load_spec(ROOT / "specs/lift.yaml")
+    a = spec.agent
+    assert (a.lr, a.batch_size, a.buffer_size, a.tau, a.gamma) == (3e-5, 1024, 1e6, 1e-3, 0.99)
+    assert a.hidden_sizes == [256, 256] and a.task_entropy_factor == 0.5
+    assert (spec.train.warmup_steps, spec.train.expl_steps_per_epoch) == (30000, 3000)
+    assert spec.train.train_steps_per_epoch == 1000 and spec.task.horizon == 150
+    assert spec.task_entropy_target(5, epoch=0) == pytest.approx(0.97 * math.log(5))
+    assert spec.task_entropy_target(5, epoch=200) == pytest.approx(0.5 * math.log(5))
+
+
+def test_task_specific_constants() -> None:
+    peg = load_spec(ROOT / "specs/peg_insertion.yaml")
+    assert peg.agent.task_entropy_factor == 0.375
+    assert peg.workspace.position_limits.high[2] == 1.00
+    wipe = load_spec(ROOT / "specs/wipe.yaml")
+    assert wipe.task.horizon == 300 and wipe.task.controller == "position"
+    assert wipe.library.names == ["atomic", "reach", "push"]
+    door = load_spec(ROOT / "specs/door.yaml")
+    assert "reach_osc" in door.library.names and door.workspace.lift_height == 1.15
+    assert door.affordances.groups["grasp"].threshold == 0.06
+    assert door.affordances.groups["reach"].keypoints == "none"
+    pnp = load_spec(ROOT / "specs/pick_place_can.yaml")
+    assert pnp.affordances.groups["reach"].threshold == (0.15, 0.25, 0.06)
+    lift = load_spec(ROOT / "specs/lift.yaml")
+    assert lift.affordances.groups["push"].keypoints == []  # empty set: score 0
+
+
+def test_set_overrides_are_yaml_scalars_and_validated() -> None:
+    spec = load_spec(ROOT / "specs/lift.yaml", overrides=["agent.batch_size=64",
+                                                          "train.epochs=3", "device=cpu"])
+    assert (spec.agent.batch_size, spec.train.epochs, spec.device) == (64, 3, "cpu")
+    with pytest.raises(SpecError, match=r"--set agent.batch_size=abc: agent.batch_size: "):
+        load_spec(ROOT / "specs/lift.yaml", overrides=["agent.batch_size=abc"])
+
+
+def test_resolved_spec_round_trips(tmp_path: Path) -> None:
+    spec = load_spec(ROOT / "specs/cleanup.yaml", baseline="flat")
+    out = tmp_path / "resolved.yaml"
+    out.write_text(yaml.safe_dump(spec.model_dump(mode="json"), sort_keys=False))
+    again = load_spec(out, baseline="flat")
+    assert again == spec
+
+
+def test_deep_merge_keeps_parent_keys_and_replaces_lists(tmp_path: Path) -> None:
+    (tmp_path / "parent.yaml").write_text(
+        "task: {env: Lift, horizon: 99}\nlibrary: {names: [atomic, reach]}\n"
+        "agent: {lr: 0.1, batch_size: 7}\n"
+    )
+    (tmp_path / "child.yaml").write_text(
+        "extends: parent.yaml\nname: c\nagent: {lr: 0.2}\nlibrary: {names: [atomic]}\n"
+    )
+    spec = load_spec(tmp_path / "child.yaml")
+    assert (spec.agent.lr, spec.agent.batch_size, spec.task.horizon) == (0.2, 7, 99)
+    assert spec.library.names == ["atomic"]
+
+
+# --- the battery of broken inputs: each exits 2, names the file and line, no traceback ---
+
+LIFT = "extends: {root}/specs/lift.yaml\n"
+BROKEN = {
+    "yaml_syntax": ("task: {env: Lift\nlibrary: [\n", r"bad\.yaml:\d+:\d+: yaml: "),
+    "unknown_top_key": (LIFT + "tusk: 1\n", r"bad\.yaml:2:1: tusk: unknown key"),
+    "unknown_nested_key": (LIFT + "agent:\n  batchsize: 3\n",
+                           r"bad\.yaml:3:3: agent\.batchsize: unknown key"),
+    "wrong_type": (LIFT + "agent:\n  batch_size: lots\n",
+                   r"bad\.yaml:3:3: agent\.batch_size: Input should be a valid integer"),
+    "bounds_low_gt_high": (
+        LIFT + "workspace:\n  bounds:\n    reach: {low: [0.5, 0, 0.8], high: [0.1, 0.3, 0.9]}\n",
+        r"bad\.yaml:4:5: workspace\.bounds\.reach: .*low\[0\]=0\.5 is greater"),
+    "threshold_wrong_length": (
+        LIFT + "affordances:\n  groups:\n    push: {threshold: [0.1, 0.1]}\n",
+        r"bad\.yaml:4:5: affordances\.groups\.push\.threshold: .*needs 3 values"),
+    "unknown_primitive": (LIFT + "library:\n  names: [atomic, teleport]\n",
+                          r"bad\.yaml:3:19: library\.names: unknown primitive 'teleport'"),
+    "missing_parent": ("extends: nowhere.yaml\nname: x\n",
+                       r"bad\.yaml:1:1: extends: parent 'nowhere\.yaml' not found"),
+    "negative_budget": (LIFT + "train:\n  epochs: -3\n",
+                        r"bad\.yaml:3:3: train\.epochs: Input should be greater than"),
+    "empty_file": ("", r"bad\.yaml:1:1: \(root\): the file is empty"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BROKEN))
+def test_broken_spec_exits_2_with_file_and_line(case: str, tmp_path: Path) -> None:
+    text, pattern = BROKEN[case]
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text.format(root=ROOT))
+    result = maple("validate", str(bad))
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert "Traceback" not in result.stdout + result.stderr
+    import re
+
+    assert re.search(pattern, result.stdout), result.stdout
+
+
+def test_cyclic_parents(tmp_path: Path) -> None:
+    (tmp_path / "a.yaml").write_text("extends: b.yaml\nname: a\n")
+    (tmp_path / "b.yaml").write_text("extends: a.yaml\n")
+    result = maple("validate", str(tmp_path / "a.yaml"))
+    assert result.returncode == 2 and "cycle of parents" in result.stdout
+    assert "a.yaml" in result.stdout
+
+
+def test_unknown_baseline() -> None:
+    result = maple("spec", "show", "specs/lift.yaml", "--baseline", "nope")
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "unknown baseline 'nope'" in result.stderr and "baselines.yaml" in result.stderr
+
+
+def test_missing_file_and_directory(tmp_path: Path) -> None:
+    result = maple("validate", str(tmp_path / "missing.yaml"))
+    assert result.returncode == 2 and "missing.yaml:1:1: (file): no such file" in result.stdout
+    result = maple("validate", str(tmp_path))
+    assert result.returncode == 2 and "is a directory" in result.stdout
+    result = maple("spec", "show", str(tmp_path))
+    assert result.returncode == 2 and "is a directory" in result.stderr
+
+
+def test_validate_ships_ok() -> None:
+    files = sorted(str(p.relative_to(ROOT)) for p in (ROOT / "specs").glob("*.yaml"))
+    files += sorted(str(p.relative_to(ROOT)) for p in (ROOT / "primitives").glob("*.yaml"))
+    result = maple("validate", *files)
+    assert result.returncode == 0, result.stdout
+    assert result.stdout.count(": OK") == len(files)
+
+
+def test_spec_show_non_atomic_and_bad_set() -> None:
+    result = maple("spec", "show", "specs/peg_insertion.yaml", "--baseline", "non_atomic")
+    assert result.returncode == 0, result.stderr
+    shown = yaml.safe_load(result.stdout)
+    assert "atomic" not in shown["library"]["names"] and shown["baseline"] == "non_atomic"
+    ExperimentSpec.model_validate(shown)
+    result = maple("spec", "show", "specs/peg_insertion.yaml", "--set", "agent.batch_size=abc")
+    assert result.returncode == 2
+    assert "agent.batch_size" in result.stderr and "valid integer" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_primitives_table_json() -> None:
+    import json
+
+    result = maple("primitives", "--spec", "specs/lift.yaml", "--json")
+    assert result.returncode == 0, result.stderr
+    doc = json.loads(result.stdout)
+    names = [p["name"] for p in doc["primitives"]]
+    assert names == ["atomic", "reach", "grasp", "push", "release"]
+    assert doc["padded_dim"] == 8
+
+
+def test_resolve_keeps_marks_through_baseline() -> None:
+    located = resolve_spec(ROOT / "specs/lift.yaml", baseline="atomic")
+    mark = located.marks[("library", "names")]
+    assert mark.file.endswith("baselines.yaml")
