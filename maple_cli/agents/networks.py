@@ -1,0 +1,161 @@
+"""Networks of the hierarchical SAC agent, written as stacks of independent MLPs.
+
+Every set of same-shaped networks (the k parameter heads, the twin critics) keeps its weights
+in one tensor [n, in, out], so that evaluating all of them is one batched matmul per layer
+instead of n small ones. `frozen=True` uses detached weights: the policy loss backpropagates
+through the critics into the parameters x without computing (and then discarding) the
+critics' weight gradients.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+HIDDEN_BIAS_INIT = 0.1
+"""Hidden-layer bias init of the reference's MLPs (rlkit's b_init_value)."""
+CRITIC_LAST_INIT = 3e-3
+"""Uniform init range of the critics' last layer (rlkit's default init_w)."""
+LOG_2 = math.log(2.0)
+LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
+
+
+def _init_layer(
+    w: torch.Tensor, b: torch.Tensor, last_init: float | None, gen: torch.Generator
+) -> None:
+    """Hidden layers: U(+-1/sqrt(fan_in)) weights, bias 0.1; last layer: U(+-last_init)."""
+    with torch.no_grad():
+        if last_init is None:
+            bound = 1.0 / math.sqrt(w.shape[-2])
+            w.uniform_(-bound, bound, generator=gen)
+            b.fill_(HIDDEN_BIAS_INIT)
+        else:
+            w.uniform_(-last_init, last_init, generator=gen)
+            b.uniform_(-last_init, last_init, generator=gen)
+
+
+class StackedMLP(nn.Module):
+    """`n` independent ReLU MLPs of one shape, evaluated together with batched matmuls."""
+
+    def __init__(
+        self,
+        n: int,
+        in_dim: int,
+        hidden: list[int],
+        out_dim: int,
+        last_init: float,
+        gen: torch.Generator,
+    ) -> None:
+        super().__init__()
+        self.n = n
+        sizes = [in_dim, *hidden, out_dim]
+        self.weights = nn.ParameterList()
+        self.biases = nn.ParameterList()
+        for i, (a, b) in enumerate(zip(sizes[:-1], sizes[1:], strict=True)):
+            w, bias = torch.empty(n, a, b), torch.empty(n, 1, b)
+            _init_layer(w, bias, last_init if i == len(sizes) - 2 else None, gen)
+            self.weights.append(nn.Parameter(w))
+            self.biases.append(nn.Parameter(bias))
+
+    def forward(self, x: torch.Tensor, frozen: bool = False) -> torch.Tensor:
+        """x [N, in] (shared by every network) or [n, N, in] -> [n, N, out]."""
+        if x.dim() == 2:
+            x = x.expand(self.n, *x.shape)
+        last = len(self.weights) - 1
+        for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
+            if frozen:
+                w, b = w.detach(), b.detach()
+            x = torch.baddbmm(b, x, w)
+            if i < last:
+                x = F.relu(x)
+        return x
+
+    def forward_one(self, x: torch.Tensor, j: int) -> torch.Tensor:
+        """Network j alone on x [N, in] -> [N, out]."""
+        last = len(self.weights) - 1
+        for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
+            x = torch.addmm(b[j], x, w[j])
+            if i < last:
+                x = F.relu(x)
+        return x
+
+    def forward_rows(self, x: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
+        """Row r through network idx[r]: x [N, in], idx [N] -> [N, out].
+
+        Each network sees only its own rows (one pass over the batch in all), not the whole
+        batch: this is how the critic target evaluates the sampled primitive's head.
+        """
+        if self.n == 1:
+            return self.forward_one(x, 0)
+        order = torch.argsort(idx, stable=True)
+        counts = torch.bincount(idx, minlength=self.n).tolist()
+        chunks = torch.split(x.index_select(0, order), counts)
+        outs = [self.forward_one(c, j) for j, c in enumerate(chunks) if c.shape[0] > 0]
+        out = torch.empty(x.shape[0], outs[0].shape[1], dtype=x.dtype, device=x.device)
+        out[order] = torch.cat(outs)
+        return out
+
+
+class TwinCritic(nn.Module):
+    """Two critics Q_i(s, one-hot(a), x), stacked; the first layer is split by input part.
+
+    Splitting W1 = [W_s; W_a; W_x] lets `all_primitives` evaluate Q(s, a, x_a) for every
+    primitive a at the cost of one s-projection per batch row: the one-hot part is a row of
+    W_a, and only the x part and the deeper layers run k times.
+    """
+
+    def __init__(
+        self, obs_dim: int, k: int, d: int, hidden: list[int], gen: torch.Generator
+    ) -> None:
+        super().__init__()
+        h = hidden[0]
+        w1, b1 = torch.empty(2, obs_dim + k + d, h), torch.empty(2, 1, h)
+        _init_layer(w1, b1, None, gen)
+        self.obs_dim, self.k, self.d = obs_dim, k, d
+        self.w1 = nn.Parameter(w1)
+        self.b1 = nn.Parameter(b1)
+        self.rest = StackedMLP(2, h, hidden[1:], 1, CRITIC_LAST_INIT, gen)
+
+    def forward(
+        self, obs: torch.Tensor, action: torch.Tensor, params: torch.Tensor
+    ) -> torch.Tensor:
+        """Q of the batch's own (a, x): obs [B, O], action [B] int64, params [B, d] -> [2, B]."""
+        onehot = F.one_hot(action, self.k).to(obs.dtype)
+        x = torch.cat([obs, onehot, params], dim=1).expand(2, -1, -1)
+        h = F.relu(torch.baddbmm(self.b1, x, self.w1))
+        return self.rest(h).squeeze(-1)
+
+    def all_primitives(
+        self, obs: torch.Tensor, params: torch.Tensor, frozen: bool = False
+    ) -> torch.Tensor:
+        """Q(s, a, x_a) for every primitive a: obs [B, O], params [k or 1, B, d] -> [2, k, B].
+
+        params with a leading 1 (the flat baseline) is the same x for every primitive.
+        """
+        w1, b1 = (self.w1.detach(), self.b1.detach()) if frozen else (self.w1, self.b1)
+        o, k = self.obs_dim, self.k
+        w_s, w_a, w_x = w1[:, :o], w1[:, o : o + k], w1[:, o + k :]
+        n, batch = params.shape[0], obs.shape[0]
+        hs = torch.baddbmm(b1, obs.expand(2, -1, -1), w_s)  # [2, B, H]
+        base = hs.unsqueeze(1) + w_a.unsqueeze(2)  # [2, k, B, H]
+        hx = torch.bmm(params.reshape(1, n * batch, -1).expand(2, -1, -1), w_x)
+        h = F.relu(base + hx.view(2, n, batch, -1))
+        return self.rest(h.view(2, k * batch, -1), frozen=frozen).view(2, k, batch)
+
+
+def tanh_gaussian_sample(
+    mean: torch.Tensor, log_std: torch.Tensor, gen: torch.Generator | None
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Reparameterised x = tanh(mean + std * eps) and log pi(x), summed over the last axis.
+
+    log(1 - tanh(u)^2) is written as 2 (log 2 - u - softplus(-2u)), exact and stable where
+    the reference's log(1 - tanh(u)^2 + 1e-6) saturates.
+    """
+    eps = torch.randn(mean.shape, generator=gen, device=mean.device, dtype=mean.dtype)
+    u = mean + log_std.exp() * eps
+    logp = (-0.5 * eps.square() - log_std - LOG_SQRT_2PI).sum(-1)
+    logp = logp - (2.0 * (LOG_2 - u - F.softplus(-2.0 * u))).sum(-1)
+    return torch.tanh(u), logp

@@ -1,0 +1,304 @@
+"""Hierarchical SAC (MAPLE, paper section "Composing Primitives via RL", Algorithm 1).
+
+Task policy pi_t(a|s): categorical over the k primitives. Parameter policy pi_p(x|s, a): one
+tanh-Gaussian head per primitive over the padded dimension d = max d_a. Twin critics
+Q(s, one-hot(a), x) with Polyak targets. The policy and temperature losses take the exact
+expectation over primitives (reference notes section 6):
+
+    L_pi = mean_s sum_a pi_t(a|s) (alpha_p log pi_p(x_a|s,a) + alpha_t log pi_t(a|s)
+                                   - min_i Q_i(s, a, x_a)),   x_a ~ pi_p(.|s, a)
+
+and the critic target samples one a' ~ pi_t(.|s') and x' ~ pi_p(.|s', a').
+
+Deliberate deviations from the original code: the target critics start as copies of the
+critics (the original left them at a separate random init); every head runs once per batch
+(the original ran every head on a k-times-tiled batch); all randomness comes from seeded
+torch generators (the original never seeded torch).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from maple_cli.agents.networks import StackedMLP, TwinCritic, tanh_gaussian_sample
+from maple_cli.spec.schema import AgentSpec
+
+
+@dataclass(frozen=True)
+class Variant:
+    """What distinguishes the baselines inside the agent (specs/baselines.yaml picks one)."""
+
+    task_input: str
+    """"obs": the task policy sees the observation; "call": a one-hot of the call index."""
+    shared_head: bool
+    """True: one parameter head for every primitive, x sampled independently of a (flat)."""
+
+
+VARIANTS: dict[str, Variant] = {
+    "maple": Variant(task_input="obs", shared_head=False),
+    "flat": Variant(task_input="obs", shared_head=True),
+    "open_loop": Variant(task_input="call", shared_head=False),
+}
+
+
+def entropy_targets(spec: AgentSpec, k: int, d: int, epoch: int) -> tuple[float, float]:
+    """(task, parameter) entropy targets at `epoch` (0-based), high for the first epochs.
+
+    Same rule as ExperimentSpec.task_entropy_target; the parameter target defaults to -d.
+    """
+    high = epoch < spec.high_entropy.epochs
+    param = spec.param_entropy_target if spec.param_entropy_target is not None else -float(d)
+    if high:
+        param = spec.high_entropy.param_target
+    if k <= 1:
+        return 0.0, param
+    factor = spec.high_entropy.task_factor if high else spec.task_entropy_factor
+    return factor * math.log(k), param
+
+
+class Agent:
+    """Hierarchical SAC over a primitive library; see the module docstring for the losses."""
+
+    def __init__(
+        self,
+        obs_dim: int,
+        param_dims: list[int],
+        spec: AgentSpec,
+        *,
+        device: torch.device,
+        seed: int,
+    ) -> None:
+        if not param_dims:
+            raise ValueError("agent: the library is empty (param_dims=[]); name a primitive")
+        if not spec.hidden_sizes:
+            raise ValueError("agent.hidden_sizes: give at least one hidden layer, e.g. [256, 256]")
+        self.spec = spec
+        self.variant = VARIANTS[spec.method]
+        self.device = torch.device(device)
+        self.obs_dim = obs_dim
+        self.param_dims = list(param_dims)
+        self.k = len(param_dims)
+        self.d = max(1, max(param_dims))
+        hidden = list(spec.hidden_sizes)
+
+        init_gen = torch.Generator().manual_seed(seed)
+        task_in = spec.max_calls if self.variant.task_input == "call" else obs_dim
+        # k == 1 (the atomic baseline): pi_t(0|s) = 1, no task network, plain SAC.
+        self.task = (
+            StackedMLP(1, task_in, hidden, self.k, spec.init_w, init_gen) if self.k > 1 else None
+        )
+        n_heads = 1 if self.variant.shared_head else self.k
+        self.heads = StackedMLP(n_heads, obs_dim, hidden, 2 * self.d, spec.init_w, init_gen)
+        self.critic = TwinCritic(obs_dim, self.k, self.d, hidden, init_gen)
+        self.target = copy.deepcopy(self.critic)
+        for p in self.target.parameters():
+            p.requires_grad_(False)
+        self.log_alpha_task = torch.zeros(1, requires_grad=True)
+        self.log_alpha_param = torch.zeros(1, requires_grad=True)
+        self._to(self.device)
+
+        actor_params = list(self.heads.parameters())
+        if self.task is not None:
+            actor_params += list(self.task.parameters())
+        kw = {"lr": spec.lr}
+        self.critic_opt = torch.optim.Adam(self.critic.parameters(), **kw)
+        self.actor_opt = torch.optim.Adam(actor_params, **kw)
+        self.alpha_opt = torch.optim.Adam([self.log_alpha_task, self.log_alpha_param], **kw)
+        self._critic_params = list(self.critic.parameters())
+        self._target_params = list(self.target.parameters())
+
+        self.gen = torch.Generator(device=self.device).manual_seed(seed + 1)
+        self.act_gen = torch.Generator(device=self.device).manual_seed(seed + 2)
+
+    def _to(self, device: torch.device) -> None:
+        for net in (self.task, self.heads, self.critic, self.target):
+            if net is not None:
+                net.to(device)
+        with torch.no_grad():
+            self.log_alpha_task = self.log_alpha_task.to(device).detach().requires_grad_(True)
+            self.log_alpha_param = self.log_alpha_param.to(device).detach().requires_grad_(True)
+
+    # ---------------------------------------------------------------- policy pieces
+    def _task_input(self, obs: torch.Tensor, call_index: torch.Tensor) -> torch.Tensor:
+        if self.variant.task_input == "call":
+            idx = call_index.clamp(0, self.spec.max_calls - 1)
+            return F.one_hot(idx, self.spec.max_calls).to(obs.dtype)
+        return obs
+
+    def _task_logp(self, obs: torch.Tensor, call_index: torch.Tensor) -> torch.Tensor:
+        """log pi_t(.|s) [B, k] from logits clamped to +-logits_clamp."""
+        assert self.task is not None
+        logits = self.task(self._task_input(obs, call_index))[0]
+        c = self.spec.logits_clamp
+        return F.log_softmax(logits.clamp(-c, c), dim=-1)
+
+    def _mean_log_std(self, out: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        lo, hi = self.spec.log_std_bounds
+        return out[..., : self.d], out[..., self.d :].clamp(lo, hi)
+
+    # ---------------------------------------------------------------- acting
+    @torch.inference_mode()
+    def act(self, obs: np.ndarray, call_index: int, deterministic: bool) -> tuple[int, np.ndarray]:
+        """(primitive index, padded params in [-1, 1] as float32 [d]) for one observation."""
+        o = torch.as_tensor(obs, dtype=torch.float32, device=self.device).reshape(1, -1)
+        a = 0
+        if self.task is not None:
+            ci = torch.tensor([call_index], device=self.device)
+            logp = self._task_logp(o, ci)
+            if deterministic:
+                a = int(logp.argmax(-1).item())
+            else:
+                a = int(torch.multinomial(logp.exp(), 1, generator=self.act_gen).item())
+        head = 0 if self.variant.shared_head else a
+        mean, log_std = self._mean_log_std(self.heads.forward_one(o, head))
+        if deterministic:
+            x = torch.tanh(mean)
+        else:
+            x, _ = tanh_gaussian_sample(mean, log_std, self.act_gen)
+        return a, x[0].to("cpu", torch.float32).numpy().copy()
+
+    # ---------------------------------------------------------------- learning
+    def update(self, batch: dict[str, torch.Tensor], epoch: int) -> dict[str, float]:
+        """One gradient step of critics, policies and temperatures, then the Polyak update.
+
+        All losses are computed from the parameters before the step (as the reference); they
+        touch disjoint parameters (alphas and the critic input of L_pi are detached), so one
+        backward pass of their sum gives each network exactly its own loss's gradient.
+        """
+        s = self.spec
+        obs, next_obs = batch["obs"], batch["next_obs"]
+        action, params = batch["action"], batch["params"]
+        reward, done = batch["reward"], batch["done"]
+        target_t, target_p = entropy_targets(s, self.k, self.d, epoch)
+        alpha_t = self.log_alpha_task.detach().exp()
+        alpha_p = self.log_alpha_param.detach().exp()
+        has_task = self.task is not None
+
+        with torch.no_grad():
+            if has_task:
+                next_logp_t = self._task_logp(next_obs, batch["next_call_index"])
+                next_a = torch.multinomial(next_logp_t.exp(), 1, generator=self.gen)
+                next_lp_t = next_logp_t.gather(1, next_a).squeeze(1)
+                next_a = next_a.squeeze(1)
+            else:
+                next_a = torch.zeros_like(action)
+                next_lp_t = torch.zeros_like(reward)
+            head_idx = torch.zeros_like(next_a) if self.variant.shared_head else next_a
+            mean, log_std = self._mean_log_std(self.heads.forward_rows(next_obs, head_idx))
+            next_x, next_lp_p = tanh_gaussian_sample(mean, log_std, self.gen)
+            next_q = self.target(next_obs, next_a, next_x).min(0).values
+            soft_v = next_q - alpha_t * next_lp_t - alpha_p * next_lp_p
+            y = s.reward_scale * reward + (1.0 - done) * s.gamma * soft_v
+
+        q = self.critic(obs, action, params)  # [2, B]
+        q_losses = (q - y).square().mean(1)
+        critic_loss = q_losses.sum()
+
+        mean, log_std = self._mean_log_std(self.heads(obs))  # [heads, B, d]
+        x, lp_p = tanh_gaussian_sample(mean, log_std, self.gen)  # [heads, B, d], [heads, B]
+        q_new = self.critic.all_primitives(obs, x, frozen=True).min(0).values  # [k, B]
+        if has_task:
+            logp_t = self._task_logp(obs, batch["call_index"]).T  # [k, B]
+            pi_t = logp_t.exp()
+            inner = alpha_p * lp_p + alpha_t * logp_t - q_new
+            policy_loss = (pi_t * inner).sum(0).mean()
+            w = pi_t.detach()
+            ent_t = -(w * logp_t.detach()).sum(0).mean()
+            alpha_t_loss = -(self.log_alpha_task * (target_t - ent_t))
+            ent_p = -(w * lp_p.detach()).sum(0).mean()
+        else:
+            policy_loss = (alpha_p * lp_p - q_new).mean()
+            ent_t = torch.zeros((), device=self.device)
+            alpha_t_loss = torch.zeros(1, device=self.device)
+            ent_p = -lp_p.detach().mean()
+        alpha_p_loss = -(self.log_alpha_param * (target_p - ent_p))
+
+        for opt in (self.critic_opt, self.actor_opt, self.alpha_opt):
+            opt.zero_grad(set_to_none=True)
+        (critic_loss + policy_loss + alpha_t_loss.sum() + alpha_p_loss.sum()).backward()
+        self.critic_opt.step()
+        self.actor_opt.step()
+        self.alpha_opt.step()
+        with torch.no_grad():
+            torch._foreach_lerp_(self._target_params, self._critic_params, s.tau)
+
+        zero = torch.zeros((), device=self.device)
+        parts = [
+            q_losses[0],
+            q_losses[1],
+            policy_loss.detach(),
+            alpha_t_loss.detach().sum(),
+            alpha_p_loss.detach().sum(),
+            alpha_t.reshape(()) if has_task else zero,
+            alpha_p.reshape(()),
+            ent_t,
+            ent_p,
+            q.detach().mean(),
+        ]
+        stats = torch.stack([t.detach().reshape(()) for t in parts]).tolist()
+        names = [
+            "q1_loss",
+            "q2_loss",
+            "policy_loss",
+            "alpha_task_loss",
+            "alpha_param_loss",
+            "alpha_task",
+            "alpha_param",
+            "entropy_task",
+            "entropy_param",
+            "q_mean",
+        ]
+        out = dict(zip(names, stats, strict=True))
+        out["target_entropy_task"] = target_t
+        out["target_entropy_param"] = target_p
+        return out
+
+    # ---------------------------------------------------------------- checkpoints
+    def state_dict(self) -> dict:
+        """Networks, target critics, optimisers, log-temperatures and generator states."""
+        return {
+            "meta": {"method": self.spec.method, "k": self.k, "d": self.d, "obs_dim": self.obs_dim},
+            "task": self.task.state_dict() if self.task is not None else None,
+            "heads": self.heads.state_dict(),
+            "critic": self.critic.state_dict(),
+            "target": self.target.state_dict(),
+            "log_alpha_task": self.log_alpha_task.detach().cpu().clone(),
+            "log_alpha_param": self.log_alpha_param.detach().cpu().clone(),
+            "critic_opt": self.critic_opt.state_dict(),
+            "actor_opt": self.actor_opt.state_dict(),
+            "alpha_opt": self.alpha_opt.state_dict(),
+            "gen": self.gen.get_state(),
+            "act_gen": self.act_gen.get_state(),
+        }
+
+    def load_state_dict(self, d: dict) -> None:
+        """Restore what state_dict wrote; the agent must have been built with the same shapes."""
+        mine = {"method": self.spec.method, "k": self.k, "d": self.d, "obs_dim": self.obs_dim}
+        if d["meta"] != mine:
+            raise ValueError(f"agent checkpoint is for {d['meta']}, this agent is {mine}")
+        if self.task is not None:
+            self.task.load_state_dict(d["task"])
+        self.heads.load_state_dict(d["heads"])
+        self.critic.load_state_dict(d["critic"])
+        self.target.load_state_dict(d["target"])
+        with torch.no_grad():
+            self.log_alpha_task.copy_(d["log_alpha_task"])
+            self.log_alpha_param.copy_(d["log_alpha_param"])
+        self.critic_opt.load_state_dict(d["critic_opt"])
+        self.actor_opt.load_state_dict(d["actor_opt"])
+        self.alpha_opt.load_state_dict(d["alpha_opt"])
+        self.gen.set_state(d["gen"])
+        self.act_gen.set_state(d["act_gen"])
+
+
+def make_agent(
+    obs_dim: int, param_dims: list[int], spec: AgentSpec, *, device: torch.device, seed: int
+) -> Agent:
+    """The agent that `spec.method` names (maple, flat or open_loop)."""
+    return Agent(obs_dim, param_dims, spec, device=device, seed=seed)
