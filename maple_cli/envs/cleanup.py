@@ -60,7 +60,7 @@ class StorageBin(CompositeObject):
     def __init__(self, name: str) -> None:
         fh, t, wh = BIN_FLOOR_HALF, BIN_WALL_THICKNESS, BIN_WALL_HEIGHT
         # Body origin at the floor's centre, placed 0.02 above the table body's centre (see
-        # _load_model), so the table top is at local z = -0.005 and the floor top at 0.02.
+        # _load_model), so the table top is at local z = +0.005 and the floor top at 0.02.
         args: dict = {}
         add_to_dict(
             dic=args,
@@ -72,8 +72,8 @@ class StorageBin(CompositeObject):
             geom_rgbas=(0.45, 0.3, 0.15, 1.0),
             geom_frictions=None,
         )
-        # Walls stand on the table top (local z = -0.005).
-        wall_z = -0.005 + wh / 2
+        # Walls stand on the table top (local z = +0.005).
+        wall_z = 0.005 + wh / 2
         walls = [
             ((fh[0] + t / 2, 0.0), (t / 2, fh[1] + t, wh / 2)),
             ((-fh[0] - t / 2, 0.0), (t / 2, fh[1] + t, wh / 2)),
