@@ -146,16 +146,21 @@ class TwinCritic(nn.Module):
         return self.rest(h.view(2, k * batch, -1), frozen=frozen).view(2, k, batch)
 
 
-def tanh_gaussian_sample(
-    mean: torch.Tensor, log_std: torch.Tensor, gen: torch.Generator | None
+def tanh_gaussian(
+    mean: torch.Tensor, log_std: torch.Tensor, eps: torch.Tensor
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Reparameterised x = tanh(mean + std * eps) and log pi(x), summed over the last axis.
 
     log(1 - tanh(u)^2) is written as 2 (log 2 - u - softplus(-2u)), exact and stable where
     the reference's log(1 - tanh(u)^2 + 1e-6) saturates.
     """
-    eps = torch.randn(mean.shape, generator=gen, device=mean.device, dtype=mean.dtype)
     u = mean + log_std.exp() * eps
     logp = (-0.5 * eps.square() - log_std - LOG_SQRT_2PI).sum(-1)
     logp = logp - (2.0 * (LOG_2 - u - F.softplus(-2.0 * u))).sum(-1)
     return torch.tanh(u), logp
+
+
+def sample_categorical(logp: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+    """Inverse-CDF draw from log-probabilities logp [B, k] with uniforms u [B] -> [B] int64."""
+    cdf = logp.exp().cumsum(-1)
+    return (cdf < u.unsqueeze(-1)).sum(-1).clamp_(max=logp.shape[-1] - 1)

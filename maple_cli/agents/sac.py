@@ -26,7 +26,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from maple_cli.agents.networks import StackedMLP, TwinCritic, tanh_gaussian_sample
+from maple_cli.agents.networks import StackedMLP, TwinCritic, sample_categorical, tanh_gaussian
 from maple_cli.spec.schema import AgentSpec
 
 
@@ -154,23 +154,32 @@ class Agent:
             if deterministic:
                 a = int(logp.argmax(-1).item())
             else:
-                a = int(torch.multinomial(logp.exp(), 1, generator=self.act_gen).item())
+                u = torch.rand(1, generator=self.act_gen, device=self.device)
+                a = int(sample_categorical(logp, u).item())
         head = 0 if self.variant.shared_head else a
         mean, log_std = self._mean_log_std(self.heads.forward_one(o, head))
         if deterministic:
             x = torch.tanh(mean)
         else:
-            x, _ = tanh_gaussian_sample(mean, log_std, self.act_gen)
+            eps = torch.randn(mean.shape, generator=self.act_gen, device=self.device)
+            x, _ = tanh_gaussian(mean, log_std, eps)
         return a, x[0].to("cpu", torch.float32).numpy().copy()
 
     # ---------------------------------------------------------------- learning
-    def update(self, batch: dict[str, torch.Tensor], epoch: int) -> dict[str, float]:
-        """One gradient step of critics, policies and temperatures, then the Polyak update.
+    def draw_noise(self, batch_size: int) -> dict[str, torch.Tensor]:
+        """The update's randomness: a uniform per row for a' ~ pi_t(.|s'), and Gaussian eps
+        for x' (one head per row) and for x_a (every head on every row)."""
+        g, dev, n = self.gen, self.device, self.heads.n
+        return {
+            "next_u": torch.rand(batch_size, generator=g, device=dev),
+            "next_eps": torch.randn(batch_size, self.d, generator=g, device=dev),
+            "eps": torch.randn(n, batch_size, self.d, generator=g, device=dev),
+        }
 
-        All losses are computed from the parameters before the step (as the reference); they
-        touch disjoint parameters (alphas and the critic input of L_pi are detached), so one
-        backward pass of their sum gives each network exactly its own loss's gradient.
-        """
+    def losses(
+        self, batch: dict[str, torch.Tensor], epoch: int, noise: dict[str, torch.Tensor]
+    ) -> dict[str, torch.Tensor]:
+        """Critic, policy and temperature losses (and diagnostics) of one batch."""
         s = self.spec
         obs, next_obs = batch["obs"], batch["next_obs"]
         action, params = batch["action"], batch["params"]
@@ -183,81 +192,74 @@ class Agent:
         with torch.no_grad():
             if has_task:
                 next_logp_t = self._task_logp(next_obs, batch["next_call_index"])
-                next_a = torch.multinomial(next_logp_t.exp(), 1, generator=self.gen)
-                next_lp_t = next_logp_t.gather(1, next_a).squeeze(1)
-                next_a = next_a.squeeze(1)
+                next_a = sample_categorical(next_logp_t, noise["next_u"])
+                next_lp_t = next_logp_t.gather(1, next_a.unsqueeze(1)).squeeze(1)
             else:
                 next_a = torch.zeros_like(action)
                 next_lp_t = torch.zeros_like(reward)
             head_idx = torch.zeros_like(next_a) if self.variant.shared_head else next_a
             mean, log_std = self._mean_log_std(self.heads.forward_rows(next_obs, head_idx))
-            next_x, next_lp_p = tanh_gaussian_sample(mean, log_std, self.gen)
+            next_x, next_lp_p = tanh_gaussian(mean, log_std, noise["next_eps"])
             next_q = self.target(next_obs, next_a, next_x).min(0).values
             soft_v = next_q - alpha_t * next_lp_t - alpha_p * next_lp_p
             y = s.reward_scale * reward + (1.0 - done) * s.gamma * soft_v
 
         q = self.critic(obs, action, params)  # [2, B]
         q_losses = (q - y).square().mean(1)
-        critic_loss = q_losses.sum()
 
         mean, log_std = self._mean_log_std(self.heads(obs))  # [heads, B, d]
-        x, lp_p = tanh_gaussian_sample(mean, log_std, self.gen)  # [heads, B, d], [heads, B]
+        x, lp_p = tanh_gaussian(mean, log_std, noise["eps"])  # [heads, B, d], [heads, B]
         q_new = self.critic.all_primitives(obs, x, frozen=True).min(0).values  # [k, B]
         if has_task:
             logp_t = self._task_logp(obs, batch["call_index"]).T  # [k, B]
             pi_t = logp_t.exp()
-            inner = alpha_p * lp_p + alpha_t * logp_t - q_new
-            policy_loss = (pi_t * inner).sum(0).mean()
+            policy_loss = (pi_t * (alpha_p * lp_p + alpha_t * logp_t - q_new)).sum(0).mean()
             w = pi_t.detach()
             ent_t = -(w * logp_t.detach()).sum(0).mean()
-            alpha_t_loss = -(self.log_alpha_task * (target_t - ent_t))
             ent_p = -(w * lp_p.detach()).sum(0).mean()
+            alpha_t_loss = -(self.log_alpha_task * (target_t - ent_t)).sum()
         else:
             policy_loss = (alpha_p * lp_p - q_new).mean()
             ent_t = torch.zeros((), device=self.device)
-            alpha_t_loss = torch.zeros(1, device=self.device)
             ent_p = -lp_p.detach().mean()
-        alpha_p_loss = -(self.log_alpha_param * (target_p - ent_p))
+            alpha_t_loss = torch.zeros((), device=self.device)
+        alpha_p_loss = -(self.log_alpha_param * (target_p - ent_p)).sum()
+        return {
+            "q1_loss": q_losses[0],
+            "q2_loss": q_losses[1],
+            "policy_loss": policy_loss,
+            "alpha_task_loss": alpha_t_loss,
+            "alpha_param_loss": alpha_p_loss,
+            "alpha_task": alpha_t.reshape(()) if has_task else torch.zeros((), device=self.device),
+            "alpha_param": alpha_p.reshape(()),
+            "entropy_task": ent_t,
+            "entropy_param": ent_p,
+            "q_mean": q.detach().mean(),
+            "target_entropy_task": torch.tensor(target_t),
+            "target_entropy_param": torch.tensor(target_p),
+        }
 
+    def update(self, batch: dict[str, torch.Tensor], epoch: int) -> dict[str, float]:
+        """One gradient step of critics, policies and temperatures, then the Polyak update.
+
+        All losses are computed from the parameters before the step (as the reference); they
+        touch disjoint parameters (alphas and the critic weights in L_pi are detached), so one
+        backward pass of their sum gives each network exactly its own loss's gradient.
+        """
+        out = self.losses(batch, epoch, self.draw_noise(batch["obs"].shape[0]))
+        total = out["q1_loss"] + out["q2_loss"] + out["policy_loss"]
+        total = total + out["alpha_task_loss"] + out["alpha_param_loss"]
         for opt in (self.critic_opt, self.actor_opt, self.alpha_opt):
             opt.zero_grad(set_to_none=True)
-        (critic_loss + policy_loss + alpha_t_loss.sum() + alpha_p_loss.sum()).backward()
+        total.backward()
         self.critic_opt.step()
         self.actor_opt.step()
         self.alpha_opt.step()
         with torch.no_grad():
-            torch._foreach_lerp_(self._target_params, self._critic_params, s.tau)
-
-        zero = torch.zeros((), device=self.device)
-        parts = [
-            q_losses[0],
-            q_losses[1],
-            policy_loss.detach(),
-            alpha_t_loss.detach().sum(),
-            alpha_p_loss.detach().sum(),
-            alpha_t.reshape(()) if has_task else zero,
-            alpha_p.reshape(()),
-            ent_t,
-            ent_p,
-            q.detach().mean(),
-        ]
-        stats = torch.stack([t.detach().reshape(()) for t in parts]).tolist()
-        names = [
-            "q1_loss",
-            "q2_loss",
-            "policy_loss",
-            "alpha_task_loss",
-            "alpha_param_loss",
-            "alpha_task",
-            "alpha_param",
-            "entropy_task",
-            "entropy_param",
-            "q_mean",
-        ]
-        out = dict(zip(names, stats, strict=True))
-        out["target_entropy_task"] = target_t
-        out["target_entropy_param"] = target_p
-        return out
+            torch._foreach_lerp_(self._target_params, self._critic_params, self.spec.tau)
+        names = list(out)
+        values = torch.stack([out[n].detach().to(self.device, torch.float32) for n in names])
+        return dict(zip(names, values.tolist(), strict=True))
 
     # ---------------------------------------------------------------- checkpoints
     def state_dict(self) -> dict:
