@@ -100,8 +100,12 @@ class PrimitiveSpec(Strict):
         names = {p.name: p.kind for p in self.params}
         if len(names) != len(self.params):
             raise ValueError("two parameters share a name")
-        want = {"target": ("position",), "offset": ("delta",), "yaw": ("yaw",),
-                "action": ("atomic",)}
+        want = {
+            "target": ("position",),
+            "offset": ("delta",),
+            "yaw": ("yaw",),
+            "action": ("atomic",),
+        }
         for i, ph in enumerate(self.program):
             for field, kinds in want.items():
                 ref = getattr(ph, field, None)

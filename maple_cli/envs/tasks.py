@@ -1,0 +1,235 @@
+"""The six robosuite tasks, configured as the reference, with maple's task interface.
+
+Each class subclasses the robosuite 1.5 task and adds `maple_points()` (named world positions
+for keypoints and plans) and `maple_yaws()` (object yaw about world z). Where robosuite 1.5
+has no constructor argument for a reference setting, the subclass sets it:
+- Lift: table offset (-0.075, 0, 0.8) (robosuite hard-codes (0, 0, 0.8)); cube half-size
+  exactly 0.02 (robosuite draws 0.020..0.022); spawn +-0.03 (as robosuite).
+- Stack: table offset (-0.075, 0, 0.8); cubes 0.02 / 0.025 and spawn +-0.08 (as robosuite).
+- Door, PickPlaceCan, NutAssemblyRound, Wipe: robosuite's own layout (see each class).
+Subclassing a robosuite environment registers it under the class name, so robosuite.make
+can build it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from robosuite.environments.manipulation.door import Door
+from robosuite.environments.manipulation.lift import Lift
+from robosuite.environments.manipulation.nut_assembly import NutAssemblyRound
+from robosuite.environments.manipulation.pick_place import PickPlaceCan
+from robosuite.environments.manipulation.stack import Stack
+from robosuite.environments.manipulation.wipe import Wipe
+from robosuite.models.arenas import TableArena
+from robosuite.models.objects import BoxObject
+from robosuite.models.tasks import ManipulationTask
+from robosuite.utils.mjcf_utils import CustomMaterial
+from robosuite.utils.placement_samplers import UniformRandomSampler
+
+TABLE_OFFSET = (-0.075, 0.0, 0.8)
+"""Reference table offset of the table-top tasks (the original fork's `table_offset`)."""
+
+
+def quat_yaw(q_wxyz: np.ndarray) -> float:
+    """Yaw about world z of a MuJoCo (w, x, y, z) quaternion."""
+    w, x, y, z = q_wxyz
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+class MapleTask:
+    """Mixin: the interface maple needs from a task (points, yaws, the names it exposes)."""
+
+    point_names: tuple[str, ...] = ()
+    yaw_names: tuple[str, ...] = ()
+
+    def maple_points(self) -> dict[str, np.ndarray]:
+        raise NotImplementedError
+
+    def maple_yaws(self) -> dict[str, float]:
+        return {}
+
+    def _body_pos(self, body_id: int) -> np.ndarray:
+        return np.array(self.sim.data.body_xpos[body_id])
+
+    def _body_yaw(self, body_id: int) -> float:
+        return quat_yaw(self.sim.data.body_xquat[body_id])
+
+
+def _red_wood() -> CustomMaterial:
+    return CustomMaterial(
+        texture="WoodRed",
+        tex_name="redwood",
+        mat_name="redwood_mat",
+        tex_attrib={"type": "cube"},
+        mat_attrib={"texrepeat": "1 1", "specular": "0.4", "shininess": "0.1"},
+    )
+
+
+class MapleLift(MapleTask, Lift):
+    """Lift with the reference table offset and a 0.02 m (half-size) cube."""
+
+    point_names = ("cube", "table_center")
+    yaw_names = ("cube",)
+
+    def _load_model(self) -> None:
+        self.table_offset = np.array(TABLE_OFFSET)
+        super(Lift, self)._load_model()
+        xpos = self.robots[0].robot_model.base_xpos_offset["table"](self.table_full_size[0])
+        self.robots[0].robot_model.set_base_xpos(xpos)
+        arena = TableArena(
+            table_full_size=self.table_full_size,
+            table_friction=self.table_friction,
+            table_offset=self.table_offset,
+        )
+        arena.set_origin([0, 0, 0])
+        self.cube = BoxObject(
+            name="cube",
+            size_min=[0.020, 0.020, 0.020],
+            size_max=[0.020, 0.020, 0.020],
+            rgba=[1, 0, 0, 1],
+            material=_red_wood(),
+            rng=self.rng,
+        )
+        self.placement_initializer = UniformRandomSampler(
+            name="ObjectSampler",
+            mujoco_objects=self.cube,
+            x_range=[-0.03, 0.03],
+            y_range=[-0.03, 0.03],
+            rotation=None,
+            ensure_object_boundary_in_range=False,
+            ensure_valid_placement=True,
+            reference_pos=self.table_offset,
+            z_offset=0.01,
+            rng=self.rng,
+        )
+        self.model = ManipulationTask(
+            mujoco_arena=arena,
+            mujoco_robots=[robot.robot_model for robot in self.robots],
+            mujoco_objects=self.cube,
+        )
+
+    def maple_points(self) -> dict[str, np.ndarray]:
+        return {"cube": self._body_pos(self.cube_body_id), "table_center": self.table_offset.copy()}
+
+    def maple_yaws(self) -> dict[str, float]:
+        return {"cube": self._body_yaw(self.cube_body_id)}
+
+
+class MapleStack(MapleTask, Stack):
+    """Stack with the reference table offset (robosuite's cubes and spawn range)."""
+
+    point_names = ("cubeA", "cubeB")
+    yaw_names = ("cubeA", "cubeB")
+
+    def _load_model(self) -> None:
+        self.table_offset = np.array(TABLE_OFFSET)
+        super()._load_model()
+
+    def maple_points(self) -> dict[str, np.ndarray]:
+        return {
+            "cubeA": self._body_pos(self.cubeA_body_id),
+            "cubeB": self._body_pos(self.cubeB_body_id),
+        }
+
+    def maple_yaws(self) -> dict[str, float]:
+        return {
+            "cubeA": self._body_yaw(self.cubeA_body_id),
+            "cubeB": self._body_yaw(self.cubeB_body_id),
+        }
+
+
+class MapleDoor(MapleTask, Door):
+    """Door with latch (robosuite's layout); success when the hinge opens past 0.3 rad."""
+
+    point_names = ("handle", "door")
+
+    def maple_points(self) -> dict[str, np.ndarray]:
+        return {
+            "handle": np.array(self.sim.data.site_xpos[self.door_handle_site_id]),
+            "door": self._body_pos(self.object_body_ids["door"]),
+        }
+
+    def maple_yaws(self) -> dict[str, float]:
+        return {"hinge": float(self.sim.data.qpos[self.hinge_qpos_addr])}
+
+
+class MaplePickPlaceCan(MapleTask, PickPlaceCan):
+    """PickPlaceCan (robosuite's bins). `bin2` is the centre of the target bin, `can_target`
+    the centre of the quadrant robosuite's success test wants the can in."""
+
+    point_names = ("can", "bin2", "can_target")
+    yaw_names = ("can",)
+
+    def maple_points(self) -> dict[str, np.ndarray]:
+        can = self.obj_body_id["Can"]
+        return {
+            "can": self._body_pos(can),
+            "bin2": np.array(self.bin2_pos, dtype=float),
+            "can_target": np.array(self.target_bin_placements[self.object_id], dtype=float),
+        }
+
+    def maple_yaws(self) -> dict[str, float]:
+        return {"can": self._body_yaw(self.obj_body_id["Can"])}
+
+
+class MapleNutAssemblyRound(MapleTask, NutAssemblyRound):
+    """NutAssemblyRound (robosuite's pegs). `round_nut` is the nut's body centre,
+    `round_nut_handle` its handle site, `round_peg` the round peg's base."""
+
+    point_names = ("round_nut", "round_nut_handle", "round_peg")
+    yaw_names = ("round_nut",)
+
+    def _setup_references(self) -> None:
+        super()._setup_references()
+        nut = self.nuts[self.nut_id]
+        self._maple_nut_body = self.obj_body_id[nut.name]
+        self._maple_handle_site = self.sim.model.site_name2id(nut.important_sites["handle"])
+
+    def maple_points(self) -> dict[str, np.ndarray]:
+        return {
+            "round_nut": self._body_pos(self._maple_nut_body),
+            "round_nut_handle": np.array(self.sim.data.site_xpos[self._maple_handle_site]),
+            "round_peg": self._body_pos(self.peg2_body_id),
+        }
+
+    def maple_yaws(self) -> dict[str, float]:
+        return {"round_nut": self._body_yaw(self._maple_nut_body)}
+
+
+class MapleWipe(MapleTask, Wipe):
+    """Wipe (robosuite's 150-marker layout). `unwiped_centroid` is absent when every marker
+    is wiped, so an affordance group on it scores 0 then (the reference's empty set)."""
+
+    point_names = ("unwiped_centroid",)
+
+    def _setup_references(self) -> None:
+        super()._setup_references()
+        model = self.sim.model
+        self._maple_markers = list(self.model.mujoco_arena.markers)
+        self._maple_marker_ids = np.array(
+            [model.body_name2id(m.root_body) for m in self._maple_markers]
+        )
+
+    def maple_points(self) -> dict[str, np.ndarray]:
+        wiped = set(self.wiped_markers)
+        keep = [i for i, m in enumerate(self._maple_markers) if m not in wiped]
+        if not keep:
+            return {}
+        pos = self.sim.data.body_xpos[self._maple_marker_ids[keep]]
+        return {"unwiped_centroid": pos.mean(axis=0)}
+
+    def maple_wiped_fraction(self) -> float:
+        return len(self.wiped_markers) / max(1, len(self._maple_markers))
+
+
+TASKS: dict[str, type] = {
+    "Lift": MapleLift,
+    "Stack": MapleStack,
+    "Door": MapleDoor,
+    "PickPlaceCan": MaplePickPlaceCan,
+    "NutAssemblyRound": MapleNutAssemblyRound,
+    "Wipe": MapleWipe,
+}
+"""Spec task.env name -> maple's class (other names are looked up in robosuite's registry)."""

@@ -1,0 +1,13 @@
+# Reference grasp: open gripper, reach (lift-hover-lower) to (x, y, z) at yaw, two more reach
+# steps, then close for three steps.
+name: grasp
+description: Reach a point at a yaw with the gripper open, then close it.
+params:
+  - {name: pos, kind: position, bounds: grasp}
+  - {name: yaw, kind: yaw}
+step_cap: 20
+affordance: grasp
+program:
+  - {op: move_to, target: pos, yaw: yaw, path: lift_hover, gripper: open, tol: 0.02, yaw_tol: 0.20}
+  - {op: move_to, target: pos, yaw: yaw, gripper: open, steps: 2}
+  - {op: gripper, gripper: closed, steps: 3}

@@ -1,0 +1,117 @@
+"""The PAMDP environment on real robosuite tasks: construction, seeded resets, the call
+contract of docs/contracts.md, the episode budget rule."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from maple_cli.envs import build_env
+from maple_cli.spec.loader import load_spec
+
+ROOT = Path(__file__).resolve().parents[1]
+INFO_KEYS = {
+    "primitive",
+    "params_world",
+    "atomic_steps",
+    "steps_used",
+    "primitive_success",
+    "affordance",
+    "task_reward",
+    "task_reward_sum",
+    "task_success",
+    "task_success_any",
+    "discard",
+    "eef",
+    "objects",
+}
+
+
+def to_unit(low, high, value) -> np.ndarray:
+    lo, hi = np.asarray(low), np.asarray(high)
+    return 2.0 * (np.asarray(value) - lo) / (hi - lo) - 1.0
+
+
+@pytest.fixture(scope="module")
+def lift():
+    env = build_env(load_spec(ROOT / "specs/lift.yaml"))
+    yield env
+    env.close()
+
+
+def test_lift_api_and_dims(lift) -> None:
+    assert lift.names == ["atomic", "reach", "grasp", "push", "release"]
+    assert lift.param_dims == [5, 3, 4, 7, 0]
+    assert lift.max_param_dim == 7
+    obs = lift.reset(0)
+    assert obs.dtype == np.float32 and obs.shape == (lift.obs_dim,)
+    assert lift.horizon == 150
+
+
+def test_lift_seeded_reset_is_reproducible(lift) -> None:
+    a = lift.reset(3)
+    cube_a = lift.points()["cube"]
+    lift.step(0, np.array([0.3, -0.2, 0.1, 0.0, 1.0, 0, 0]))
+    b = lift.reset(3)
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(cube_a, lift.points()["cube"])
+    c = lift.reset(4)
+    assert not np.allclose(cube_a, lift.points()["cube"])
+    assert not np.array_equal(a, c)
+
+
+def test_lift_grasp_then_reach_lifts_the_cube(lift) -> None:
+    ws = lift.spec.workspace
+    lift.reset(1)
+    cube = lift.points()["cube"]
+    p = np.zeros(lift.max_param_dim)
+    p[:3] = to_unit(ws.bounds["grasp"].low, ws.bounds["grasp"].high, cube - [0, 0, 0.01])
+    yaw = -lift.yaws()["cube"]
+    lo, hi = ws.yaw_range
+    yaw = lo + (yaw - lo) % (np.pi / 2)  # a cube is symmetric under quarter turns
+    p[3] = to_unit(lo, hi, yaw)
+    _, reward, done, info = lift.step(2, p)
+    assert set(info) == INFO_KEYS
+    assert info["primitive"] == "grasp" and info["primitive_success"]
+    assert info["affordance"] == pytest.approx(1.0)
+    assert 1 <= info["atomic_steps"] <= 20 and not done and not info["discard"]
+    assert len(info["eef"]) == info["atomic_steps"] and len(info["eef"][0]) == 7
+    assert len(info["objects"]["cube"]) == info["atomic_steps"]
+    q = np.zeros(lift.max_param_dim)
+    q[:3] = to_unit(ws.bounds["reach"].low, ws.bounds["reach"].high, cube + [0, 0, 0.12])
+    _, reward, _, info = lift.step(1, q)
+    assert info["task_success"] and info["task_success_any"]
+    assert lift.points()["cube"][2] > 0.84
+    # reach keypoint is the table centre + 0.10 m; the lifted cube is near it
+    assert reward == pytest.approx(info["task_reward"] - 15.0 * (1 - info["affordance"]))
+
+
+def test_push_group_with_empty_keypoints_scores_zero(lift) -> None:
+    lift.reset(0)
+    _, reward, _, info = lift.step(3, np.zeros(lift.max_param_dim))
+    assert info["affordance"] == 0.0
+    assert reward == pytest.approx(info["task_reward"] - 15.0)
+
+
+def test_episode_budget_rule(lift) -> None:
+    """Calls run to the horizon; the one that passes it is executed, discarded, and ends it."""
+    lift.reset(0)
+    far = np.array([1.0, 1.0, 1.0, 0, 0, 0, 0])  # reach the far corner: long calls
+    used, calls, last = 0, 0, None
+    while True:
+        index = 1 if calls % 2 == 0 else 2
+        p = far if calls % 4 < 2 else -far
+        _, _, done, info = lift.step(index, p)
+        calls += 1
+        assert info["steps_used"] == used + info["atomic_steps"]
+        used = info["steps_used"]
+        last = info
+        if done:
+            break
+        assert not info["discard"] and used < lift.horizon
+    assert last["discard"] == (used > lift.horizon)
+    assert used >= lift.horizon
+    with pytest.raises(RuntimeError):
+        lift.step(0, np.zeros(lift.max_param_dim))
