@@ -1,9 +1,119 @@
-"""`maple report` commands (being written; see the issue tracker)."""
+"""`maple report` (the paper's table, curves, sketches and f_comp over a runs folder) and
+`maple episodes` (the logged episodes of one run). Both read run folders only."""
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import typer
+from rich.table import Table
+
+from maple_cli.cli.common import RUNTIME_ERROR, emit_json, fail, stderr, stdout
+
+FORMATS = ("table", "markdown", "csv", "json")
+
+
+def report(
+    runs_dir: Path = typer.Argument(..., help="A runs folder, e.g. runs/ (searched recursively)."),
+    fmt: str = typer.Option("table", "--format", "-f", help="table | markdown | csv | json."),
+    out: Path | None = typer.Option(
+        None, "--out", help="Folder for report.md/.json/.csv and the PNGs [RUNS_DIR/report]."
+    ),
+    top: int = typer.Option(3, "--top", min=1, help="Most frequent sketches shown per cell."),
+    deep: bool = typer.Option(False, "--deep", help="Read every log segment to find damage."),
+    no_files: bool = typer.Option(False, "--no-files", help="Print only; write nothing."),
+) -> None:
+    """Success table (tasks x methods, mean ± std over seeds), learning curves, task
+    sketches, f_comp and the sweep's health."""
+    if fmt not in FORMATS:
+        fail([f"--format '{fmt}' is not one of {', '.join(FORMATS)}"])
+    if not runs_dir.is_dir():
+        fail([f"{runs_dir}: no such folder; pass the folder `maple run`/`maple sweep` wrote to"])
+    try:
+        from maple_cli.report.aggregate import build_report
+        from maple_cli.report.load import load_runs
+        from maple_cli.report.render import print_table, to_csv, to_json, to_markdown
+
+        runs, warnings = load_runs(runs_dir, deep=deep)
+        if not runs:
+            fail([f"{runs_dir}: no run folders (none holds a run.json); run `maple run` first"])
+        rep = build_report(runs, runs_dir, warnings, top=top)
+        figures: list[Path] = []
+        folder = out if out is not None else runs_dir / "report"
+        if not no_files:
+            from maple_cli.report.plots import plot_all
+
+            folder.mkdir(parents=True, exist_ok=True)
+            figures = plot_all(rep.curves, rep.tasks, rep.methods, folder)
+            (folder / "report.md").write_text(to_markdown(rep, figures, base=folder))
+            (folder / "report.json").write_text(to_json(rep, figures))
+            (folder / "report.csv").write_text(to_csv(rep))
+    except typer.Exit:
+        raise
+    except OSError as e:
+        fail([f"cannot write the report: {e}"], RUNTIME_ERROR)
+    except Exception as e:  # a report must never end in a traceback
+        if os.environ.get("MAPLE_DEBUG"):
+            raise
+        fail([f"report failed: {type(e).__name__}: {e} (MAPLE_DEBUG=1 shows where)"], RUNTIME_ERROR)
+
+    if fmt == "table":
+        print_table(rep, figures, stdout)
+    elif fmt == "markdown":
+        stdout.file.write(to_markdown(rep, figures, base=Path.cwd()))
+    elif fmt == "csv":
+        stdout.file.write(to_csv(rep))
+    else:
+        stdout.file.write(to_json(rep, figures))
+    if fmt != "table":
+        for line in rep.health + rep.warnings:
+            stderr.print(f"warning: {line}", markup=False)
+    if not no_files:
+        stderr.print(f"wrote {folder}/report.md, report.json, report.csv, {len(figures)} PNG(s)")
+
+
+def episodes(
+    run: Path = typer.Argument(..., help="A run folder, e.g. runs/lift/maple/seed_0."),
+    eval_only: bool = typer.Option(False, "--eval", help="Evaluation episodes only."),
+    last: int | None = typer.Option(None, "--last", min=1, help="Only the last N episodes."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
+) -> None:
+    """The run's logged episodes: sketch, return and success (from its MCAP segments)."""
+    from maple_cli.logging.readers import MODES, episodes_dir, read_episodes
+    from maple_cli.report.compositionality import show
+
+    if not run.is_dir():
+        fail([f"{run}: no such folder; pass a run folder like runs/lift/maple/seed_0"])
+    if not any(episodes_dir(run).glob("segment_*.mcap")):
+        fail([f"{run}: no episode logs (episodes/segment_*.mcap); was logging.mcap off?"])
+    got = read_episodes(run, modes=("eval",) if eval_only else MODES)
+    rows = got.episodes[-last:] if last else got.episodes
+    for w in got.warnings:
+        stderr.print(f"warning: {w}", markup=False)
+    if as_json:
+        emit_json({"run": str(run), "episodes": rows, "warnings": got.warnings})
+        return
+    t = Table(title=f"{run}: {len(rows)} of {len(got.episodes)} logged episodes")
+    for h, j in [("epoch", "right"), ("mode", "left"), ("ep", "right"), ("steps", "right"),
+                 ("return", "right"), ("task return", "right"), ("success", "left"),
+                 ("sketch", "left")]:  # fmt: skip
+        t.add_column(h, justify=j, overflow="fold")
+
+    def num(x: object) -> str:
+        return f"{x:.2f}" if isinstance(x, int | float) and not isinstance(x, bool) else "-"
+
+    for e in rows:
+        ok = e.get("success")
+        t.add_row(
+            str(e.get("epoch", "-")), str(e.get("mode", "-")), str(e.get("episode", "-")),
+            str(e.get("atomic_steps", "-")), num(e.get("return")), num(e.get("task_return")),
+            "yes" if ok else "no" if ok is not None else "-", show(e.get("sketch") or []),
+        )  # fmt: skip
+    stdout.print(t)
 
 
 def register(app: typer.Typer) -> None:
     """Add this module's commands to the app."""
+    app.command("report")(report)
+    app.command("episodes")(episodes)

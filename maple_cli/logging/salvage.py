@@ -142,7 +142,10 @@ class _Walker:
             if top and buf.startswith(MAGIC, pos) and pos + len(MAGIC) == end:
                 return
             if end - pos < _REC.size:
-                self.r.skipped.append(Skip(base + pos, end - pos, "truncated record header"))
+                if top and MAGIC.startswith(buf[pos:]):
+                    self.r.skipped.append(Skip(base + pos, end - pos, "truncated magic", False))
+                else:
+                    self.r.skipped.append(Skip(base + pos, end - pos, "truncated record header"))
                 return
             op, length = _REC.unpack_from(buf, pos)
             body = pos + _REC.size

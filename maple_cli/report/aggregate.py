@@ -1,0 +1,233 @@
+"""Aggregation over seeds: the success table, learning curves, f_comp and task sketches.
+
+Standard deviations are over seeds with ddof=0 (numpy's default), as the paper's table
+reads (98.0 +- 2.4 is five seeds of 100, 100, 95, 100, 95).
+"""
+
+from __future__ import annotations
+
+from collections import Counter, defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from maple_cli.report.compositionality import f_comp
+from maple_cli.report.load import Run, load_manifest
+
+TASK_ORDER = [
+    "Lift", "Door", "PickPlaceCan", "Wipe", "Stack", "NutAssemblyRound", "Cleanup",
+    "PegInsertion",
+]  # fmt: skip
+METHOD_NAMES = {
+    "atomic": "Atomic",
+    "flat": "Flat",
+    "open_loop": "Open Loop",
+    "non_atomic": "MAPLE (Non-Atomic)",
+    "maple": "MAPLE",
+}
+"""The paper's row order, MAPLE last."""
+
+
+def method_name(baseline: str) -> str:
+    return METHOD_NAMES.get(baseline, baseline)
+
+
+def _order(keys: set[str], known: list[str]) -> list[str]:
+    return [k for k in known if k in keys] + sorted(keys - set(known))
+
+
+@dataclass
+class Stat:
+    """A value over seeds."""
+
+    values: list[float]
+    seeds: list[int]
+
+    @property
+    def n(self) -> int:
+        return len(self.values)
+
+    @property
+    def mean(self) -> float:
+        return float(np.mean(self.values))
+
+    @property
+    def std(self) -> float:
+        return float(np.std(self.values))
+
+
+@dataclass
+class Curve:
+    steps: list[float]
+    mean: list[float]
+    std: list[float]
+    n: list[int]
+    seeds: int
+
+
+@dataclass
+class Sketches:
+    top: list[tuple[list[str], int]]
+    solved: int
+    episodes: int
+
+
+@dataclass
+class Report:
+    root: Path
+    runs: list[Run]
+    tasks: list[str] = field(default_factory=list)
+    methods: list[str] = field(default_factory=list)
+    success: dict[tuple[str, str], Stat] = field(default_factory=dict)
+    average: dict[str, tuple[float, int]] = field(default_factory=dict)
+    """Per method: mean over tasks of the cell means, and how many tasks it covers."""
+    curves: dict[str, dict[str, Curve]] = field(default_factory=dict)
+    fcomp: dict[tuple[str, str], Stat] = field(default_factory=dict)
+    sketches: dict[tuple[str, str], Sketches] = field(default_factory=dict)
+    health: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+
+
+def task_labels(runs: list[Run]) -> dict[str, str]:
+    """Column label per run label: the robosuite task, or `task (spec name)` where two
+    specs share a task."""
+    names: dict[str, set[str]] = defaultdict(set)
+    for r in runs:
+        names[r.task].add(r.name)
+    return {r.label: r.task if len(names[r.task]) == 1 else f"{r.task} ({r.name})" for r in runs}
+
+
+def _task_sort(labels: set[str]) -> list[str]:
+    def key(label: str) -> tuple[int, str]:
+        base = label.split(" (")[0]
+        return (TASK_ORDER.index(base) if base in TASK_ORDER else len(TASK_ORDER), label)
+
+    return sorted(labels, key=key)
+
+
+def success_table(runs: list[Run], col: dict[str, str]) -> dict[tuple[str, str], Stat]:
+    """Final success rate (%) per (task, method) over the seeds that have a final.json."""
+    cells: dict[tuple[str, str], Stat] = {}
+    for r in sorted(runs, key=lambda r: r.seed):
+        if r.final is None or not isinstance(r.final.get("success_rate"), int | float):
+            continue
+        cell = cells.setdefault((col[r.label], r.baseline), Stat([], []))
+        cell.values.append(100.0 * float(r.final["success_rate"]))
+        cell.seeds.append(r.seed)
+    return cells
+
+
+def learning_curves(runs: list[Run], col: dict[str, str]) -> dict[str, dict[str, Curve]]:
+    """Normalised task reward against atomic steps per task and method, over seeds.
+    Evaluations are matched across seeds by epoch (the atomic-step count of an epoch can
+    differ a little between seeds, as episodes end at call boundaries)."""
+    by: dict[tuple[str, str], list[Run]] = defaultdict(list)
+    for r in runs:
+        if r.metrics:
+            by[(col[r.label], r.baseline)].append(r)
+    out: dict[str, dict[str, Curve]] = defaultdict(dict)
+    for (task, method), group in by.items():
+        points: dict[int, list[tuple[float, float]]] = defaultdict(list)
+        for r in group:
+            for i, m in enumerate(r.metrics):
+                if isinstance(m.get("reward_norm"), int | float) and "atomic_steps" in m:
+                    points[int(m.get("epoch", i))].append((m["atomic_steps"], m["reward_norm"]))
+        if not points:
+            continue
+        epochs = sorted(points)
+        xs = [float(np.mean([p[0] for p in points[e]])) for e in epochs]
+        ys = [[p[1] for p in points[e]] for e in epochs]
+        out[task][method] = Curve(
+            xs, [float(np.mean(y)) for y in ys], [float(np.std(y)) for y in ys],
+            [len(y) for y in ys], len(group),
+        )  # fmt: skip
+    return dict(out)
+
+
+def compositionality(
+    runs: list[Run], col: dict[str, str], top: int
+) -> tuple[dict[tuple[str, str], Stat], dict[tuple[str, str], Sketches], list[str]]:
+    """f_comp per (task, method): computed per seed over its solved final-evaluation
+    sketches, then mean +- std over seeds; and the most frequent solved sketches."""
+    fc: dict[tuple[str, str], Stat] = {}
+    counts: dict[tuple[str, str], Counter] = defaultdict(Counter)
+    totals: dict[tuple[str, str], list[int]] = defaultdict(lambda: [0, 0])
+    notes = []
+    for r in sorted(runs, key=lambda r: r.seed):
+        if r.final is None:
+            continue
+        key = (col[r.label], r.baseline)
+        solved, source = r.solved_eval_sketches()
+        if source.startswith("mcap"):
+            notes.append(f"{r.label}: final.json has no sketches; used the logged {source}")
+        counts[key].update(tuple(s) for s in solved)
+        totals[key][0] += len(solved)
+        successes = r.final.get("successes")
+        totals[key][1] += len(successes) if isinstance(successes, list) else len(solved)
+        score = f_comp(solved)
+        if score is not None:
+            cell = fc.setdefault(key, Stat([], []))
+            cell.values.append(score)
+            cell.seeds.append(r.seed)
+    sk = {
+        k: Sketches([(list(s), n) for s, n in c.most_common(top)], *totals[k])
+        for k, c in counts.items()
+    }
+    return fc, sk, notes
+
+
+def health(runs: list[Run], root: Path, col: dict[str, str]) -> list[str]:
+    """Runs running, killed or failed, damaged logs, and missing seeds (against the sweep
+    manifest when there is one, else against the seeds other methods of the task have)."""
+    lines = [f"{r.label}: {issue}" for r in runs for issue in r.issues]
+    manifest, err = load_manifest(root)
+    if err:
+        lines.append(err)
+    if manifest is not None:
+        finished = {(r.name, r.baseline, r.seed) for r in runs if r.final is not None}
+        for job in manifest["grid"]:
+            if not isinstance(job, dict):
+                continue
+            state = job.get("state", "?")
+            if (job.get("name"), job.get("baseline"), job.get("seed")) in finished:
+                continue
+            what = f"{job.get('name', '?')}/{job.get('baseline', '?')} seed {job.get('seed', '?')}"
+            why = f"{state}" + (f": {job['error']}" if job.get("error") else "")
+            if state == "done":
+                why = "done in sweep.json, but its run folder has no final.json"
+            lines.append(f"missing: {what} ({why})")
+    else:
+        seeds: dict[str, set[int]] = defaultdict(set)
+        per: dict[tuple[str, str], set[int]] = defaultdict(set)
+        for r in runs:
+            seeds[col[r.label]].add(r.seed)
+            got = per[(col[r.label], r.baseline)]
+            if r.final is not None:
+                got.add(r.seed)
+        for (task, method), got in sorted(per.items()):
+            lack = sorted(seeds[task] - got)
+            if lack:
+                lines.append(
+                    f"{task}/{method}: no final result for seed(s) {', '.join(map(str, lack))} "
+                    "(other methods of this task have them)"
+                )
+    return lines
+
+
+def build_report(runs: list[Run], root: Path, warnings: list[str], top: int = 3) -> Report:
+    """Everything the report prints, from loaded runs."""
+    col = task_labels(runs)
+    rep = Report(Path(root), runs, warnings=list(warnings))
+    rep.tasks = _task_sort({col[r.label] for r in runs})
+    rep.methods = _order({r.baseline for r in runs}, list(METHOD_NAMES))
+    rep.success = success_table(runs, col)
+    for m in rep.methods:
+        means = [rep.success[(t, m)].mean for t in rep.tasks if (t, m) in rep.success]
+        if means:
+            rep.average[m] = (float(np.mean(means)), len(means))
+    rep.curves = learning_curves(runs, col)
+    rep.fcomp, rep.sketches, notes = compositionality(runs, col, top)
+    rep.warnings += notes
+    rep.health = health(runs, Path(root), col)
+    return rep

@@ -1,0 +1,194 @@
+"""Loading run folders (docs/contracts.md, "The run folder") for the report.
+
+Reads files only: run.json, metrics.jsonl, final.json, the episode segments, and the
+sweep manifest when there is one. A bad or missing file becomes an issue line on its run,
+never an exception, so that a partial sweep reports what it has.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from maple_cli.logging.readers import is_closed, read_episodes, segment_paths
+from maple_cli.logging.salvage import salvage
+
+
+@dataclass
+class Run:
+    path: Path
+    info: dict[str, Any]
+    """run.json (with name, task, baseline and seed filled in from the path if absent)."""
+    metrics: list[dict[str, Any]] = field(default_factory=list)
+    final: dict[str, Any] | None = None
+    state: str = "done"
+    """done | running | killed | failed | unknown."""
+    issues: list[str] = field(default_factory=list)
+    segments: list[Path] = field(default_factory=list)
+
+    @property
+    def name(self) -> str:
+        return str(self.info["name"])
+
+    @property
+    def task(self) -> str:
+        return str(self.info["task"])
+
+    @property
+    def baseline(self) -> str:
+        return str(self.info["baseline"])
+
+    @property
+    def seed(self) -> int:
+        return int(self.info["seed"])
+
+    @property
+    def label(self) -> str:
+        return f"{self.name}/{self.baseline}/seed_{self.seed}"
+
+    def solved_eval_sketches(self) -> tuple[list[list[str]], str]:
+        """Sketches of the solved episodes of the final evaluation, and where they came
+        from: final.json, else the last evaluation's episodes in the MCAP logs."""
+        f = self.final or {}
+        sketches, successes = f.get("sketches"), f.get("successes")
+        if isinstance(sketches, list) and isinstance(successes, list):
+            return [list(s) for s, ok in zip(sketches, successes, strict=False) if ok], "final.json"
+        eps = [e for e in read_episodes(self.path, modes=("eval",)).episodes if "epoch" in e]
+        if not eps:
+            return [], "none"
+        last = max(e["epoch"] for e in eps)
+        solved = [list(e["sketch"]) for e in eps if e["epoch"] == last and e.get("success")]
+        return solved, f"mcap epoch {last}"
+
+
+def _read_json(path: Path) -> tuple[Any, str | None]:
+    try:
+        return json.loads(path.read_text()), None
+    except FileNotFoundError:
+        return None, f"{path.name} missing"
+    except (OSError, ValueError) as e:
+        return None, f"{path.name} unreadable ({e})"
+
+
+def _read_jsonl(path: Path) -> tuple[list[dict], list[str]]:
+    rows: list[dict] = []
+    issues: list[str] = []
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        return rows, []
+    except OSError as e:
+        return rows, [f"{path.name} unreadable ({e})"]
+    for n, line in enumerate(text.splitlines(), 1):
+        if not line.strip():
+            continue
+        try:
+            row = json.loads(line)
+        except ValueError:
+            issues.append(f"{path.name} line {n} is not JSON (skipped; cut off by a kill?)")
+            continue
+        if isinstance(row, dict):
+            rows.append(row)
+    return rows, issues
+
+
+def pid_alive(pid: Any) -> bool:
+    """Whether a process with this id runs on this machine."""
+    try:
+        os.kill(int(pid), 0)
+    except (ProcessLookupError, ValueError, TypeError, OverflowError):
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _fill_from_path(info: dict, path: Path, root: Path) -> None:
+    """runs/<name>/<baseline>/seed_<n>/: what the path says, where run.json does not."""
+    parts = path.relative_to(root).parts
+    if len(parts) >= 3 and parts[-1].startswith("seed_"):
+        info.setdefault("name", parts[-3])
+        info.setdefault("baseline", parts[-2])
+        seed = parts[-1][5:]
+        info.setdefault("seed", int(seed) if seed.isdigit() else seed)
+    info.setdefault("name", path.name)
+    info.setdefault("baseline", "?")
+    info.setdefault("seed", 0)
+    info.setdefault("task", info["name"])
+
+
+def load_run(path: Path, root: Path, deep: bool = False) -> Run:
+    """One run folder; `deep` salvages every segment to find damage inside closed files."""
+    info, err = _read_json(path / "run.json")
+    run = Run(path, info if isinstance(info, dict) else {})
+    if err:
+        run.issues.append(err)
+        run.state = "unknown"
+    _fill_from_path(run.info, path, root)
+    run.metrics, bad = _read_jsonl(path / "metrics.jsonl")
+    run.issues += bad
+    final, err = _read_json(path / "final.json")
+    run.final = final if isinstance(final, dict) else None
+
+    status = run.info.get("status")
+    progress = f"epoch {run.info.get('epoch', '?')}/{run.info.get('total_epochs', '?')}"
+    if status == "failed":
+        run.state = "failed"
+        run.issues.append(f"failed: {run.info.get('error') or 'no error recorded'}")
+    elif status == "running":
+        if pid_alive(run.info.get("pid")):
+            run.state = "running"
+            run.issues.append(f"still running ({progress}, pid {run.info.get('pid')})")
+        else:
+            run.state = "killed"
+            run.issues.append(
+                f"killed: run.json says running but pid {run.info.get('pid')} is gone "
+                f"({progress}, last update {run.info.get('updated', '?')}); "
+                "continue it with `maple run ... --resume`"
+            )
+    elif status == "done" and run.final is None:
+        run.issues.append(f"done but {err}")
+    elif status not in ("done", None):
+        run.issues.append(f"unknown status '{status}' in run.json")
+
+    run.segments = segment_paths(path)
+    for i, seg in enumerate(run.segments):
+        being_written = i == len(run.segments) - 1 and run.state in ("running", "killed")
+        if being_written and run.state == "running":
+            continue
+        if not deep and is_closed(seg):
+            continue
+        s = salvage(seg, topics=())
+        if s.damaged:
+            where = "open at the kill" if being_written else "damaged"
+            run.issues.append(f"log {where}: {s.summary()}")
+    return run
+
+
+def find_runs(root: Path) -> list[Path]:
+    """Every folder under `root` holding a run.json."""
+    return sorted(p.parent for p in root.rglob("run.json"))
+
+
+def load_manifest(root: Path) -> tuple[dict | None, str | None]:
+    """The sweep manifest `sweep.json`, if the runs folder has one."""
+    path = root / "sweep.json"
+    if not path.exists():
+        return None, None
+    data, err = _read_json(path)
+    if err or not isinstance(data, dict) or not isinstance(data.get("grid"), list):
+        return None, f"sweep.json unreadable or without a grid ({err or 'bad layout'})"
+    return data, None
+
+
+def load_runs(root: Path, deep: bool = False) -> tuple[list[Run], list[str]]:
+    """All runs under `root`, and warnings about the folder as a whole."""
+    root = Path(root)
+    warnings: list[str] = []
+    runs = [load_run(p, root, deep) for p in find_runs(root)]
+    if not runs:
+        warnings.append(f"no run folders (with a run.json) under {root}")
+    return runs, warnings

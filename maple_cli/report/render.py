@@ -1,0 +1,228 @@
+"""The report's outputs: Rich tables for the terminal, Markdown to paste into a paper,
+CSV and JSON for other tools."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+from rich.table import Table
+
+from maple_cli.report.aggregate import Report, Stat, method_name
+from maple_cli.report.compositionality import show
+
+DASH = "–"
+
+
+def cell(s: Stat | None, digits: int = 1, seeds: bool = True) -> str:
+    if s is None:
+        return DASH
+    text = f"{s.mean:.{digits}f} ± {s.std:.{digits}f}"
+    return f"{text} ({s.n})" if seeds else text
+
+
+def average_cell(rep: Report, method: str) -> str:
+    if method not in rep.average:
+        return DASH
+    mean, n = rep.average[method]
+    return f"{mean:.1f}" if n == len(rep.tasks) else f"{mean:.1f} ({n}/{len(rep.tasks)} tasks)"
+
+
+def success_rows(rep: Report) -> list[list[str]]:
+    return [
+        [method_name(m)]
+        + [cell(rep.success.get((t, m))) for t in rep.tasks]
+        + [average_cell(rep, m)]
+        for m in rep.methods
+    ]
+
+
+def fcomp_rows(rep: Report) -> list[list[str]]:
+    return [
+        [method_name(m)] + [cell(rep.fcomp.get((t, m)), 2) for t in rep.tasks]
+        for m in rep.methods
+        if any((t, m) in rep.fcomp for t in rep.tasks)
+    ]
+
+
+def sketch_lines(rep: Report, arrow: str = " → ") -> list[tuple[str, str, str, str]]:
+    """(task, method, sketch, share) rows: the most frequent solved sketches."""
+    rows = []
+    for t in rep.tasks:
+        for m in rep.methods:
+            sk = rep.sketches.get((t, m))
+            if sk is None or not sk.top:
+                continue
+            for sketch, n in sk.top:
+                share = f"{n}/{sk.solved} solved ({100 * n / sk.solved:.0f}%)"
+                rows.append((t, method_name(m), show(sketch, arrow), share))
+    return rows
+
+
+SUCCESS_NOTE = (
+    "Final task success rate (%) of the final evaluation: mean ± std over seeds (ddof 0), "
+    "seeds in brackets; Average is the mean over the tasks of the row."
+)
+FCOMP_NOTE = (
+    "Compositionality f_comp (paper eq. 3) of the solved final-evaluation episodes: each "
+    "non-atomic primitive type one token, each atomic call a unique token, mean of "
+    "1 - Levenshtein / max length over ordered pairs; per seed, then mean ± std over seeds."
+)
+
+
+def print_table(rep: Report, figures: list[Path], console: Console) -> None:
+    """The report on the terminal."""
+    t = Table(title="Final task success rate (%)", caption=SUCCESS_NOTE, caption_justify="left")
+    for h in ["Method", *rep.tasks, "Average"]:
+        t.add_column(h, justify="left" if h == "Method" else "right")
+    for row in success_rows(rep):
+        t.add_row(*row)
+    console.print(t)
+    rows = fcomp_rows(rep)
+    if rows:
+        t = Table(title="Compositionality f_comp", caption=FCOMP_NOTE, caption_justify="left")
+        for h in ["Method", *rep.tasks]:
+            t.add_column(h, justify="left" if h == "Method" else "right")
+        for row in rows:
+            t.add_row(*row)
+        console.print(t)
+    rows_s = sketch_lines(rep)
+    if rows_s:
+        t = Table(title="Most frequent task sketches (solved final-evaluation episodes)")
+        for h in ("Task", "Method", "Sketch", "Share"):
+            t.add_column(h, overflow="fold")
+        for row in rows_s:
+            t.add_row(*row)
+        console.print(t)
+    if figures:
+        console.print("Learning curves: " + ", ".join(str(f) for f in figures))
+    console.print("[bold]Health[/bold]" + ("" if rep.health else ": all runs done, logs intact"))
+    for line in rep.health:
+        console.print(f"  - {line}", markup=False, highlight=False)
+    for line in rep.warnings:
+        console.print(f"  warning: {line}", markup=False, highlight=False)
+
+
+def _md_table(header: list[str], rows: list[list[str]]) -> list[str]:
+    out = [
+        "| " + " | ".join(header) + " |",
+        "|" + "|".join(["---"] + [":---:"] * (len(header) - 1)) + "|",
+    ]
+    return out + ["| " + " | ".join(r) + " |" for r in rows]
+
+
+def to_markdown(rep: Report, figures: list[Path], base: Path | None = None) -> str:
+    """Markdown a user can paste into a paper or a README (figure links relative to `base`)."""
+    out = [f"# MAPLE results: `{rep.root}`", "", "## Final task success rates (%)", ""]
+    out += _md_table(["Method", *rep.tasks, "Average"], success_rows(rep))
+    out += ["", SUCCESS_NOTE, ""]
+    if figures:
+        out += ["## Learning curves", ""]
+        out += ["Normalised task reward (0-100) against atomic steps; mean ± std over seeds.", ""]
+        for f in figures:
+            rel = f.relative_to(base) if base is not None and f.is_relative_to(base) else f
+            out.append(f"![{f.stem}]({rel.as_posix()})")
+        out.append("")
+    rows = fcomp_rows(rep)
+    if rows:
+        out += ["## Compositionality", ""]
+        out += _md_table(["Method", *rep.tasks], rows)
+        out += ["", FCOMP_NOTE, ""]
+    rows_s = sketch_lines(rep)
+    if rows_s:
+        out += [
+            "## Task sketches",
+            "",
+            "Most frequent sketches of solved final-evaluation episodes.",
+            "",
+        ]
+        out += _md_table(["Task", "Method", "Sketch", "Share"], [list(r) for r in rows_s])
+        out.append("")
+    out += ["## Health", ""]
+    out += [f"- {line}" for line in rep.health] or ["- all runs done, logs intact"]
+    out += [f"- warning: {line}" for line in rep.warnings]
+    return "\n".join(out) + "\n"
+
+
+def _stat(s: Stat) -> dict[str, Any]:
+    return {"mean": s.mean, "std": s.std, "n": s.n, "seeds": s.seeds, "values": s.values}
+
+
+def to_dict(rep: Report, figures: list[Path]) -> dict[str, Any]:
+    """The whole report as plain data."""
+    return {
+        "runs_dir": str(rep.root),
+        "tasks": rep.tasks,
+        "methods": [{"key": m, "name": method_name(m)} for m in rep.methods],
+        "success": [
+            {"task": t, "method": m, **_stat(s)} for (t, m), s in sorted(rep.success.items())
+        ],
+        "average": [{"method": m, "mean": v, "tasks": n} for m, (v, n) in rep.average.items()],
+        "compositionality": [
+            {"task": t, "method": m, **_stat(s)} for (t, m), s in sorted(rep.fcomp.items())
+        ],
+        "sketches": [
+            {
+                "task": t,
+                "method": m,
+                "solved": sk.solved,
+                "episodes": sk.episodes,
+                "top": [{"sketch": s, "count": n} for s, n in sk.top],
+            }  # fmt: skip
+            for (t, m), sk in sorted(rep.sketches.items())
+        ],
+        "curves": {
+            t: {
+                m: {"atomic_steps": c.steps, "mean": c.mean, "std": c.std, "n": c.n}
+                for m, c in cs.items()
+            }
+            for t, cs in rep.curves.items()
+        },
+        "runs": [
+            {
+                "label": r.label,
+                "task": r.task,
+                "baseline": r.baseline,
+                "seed": r.seed,
+                "state": r.state,
+                "path": str(r.path),
+                "success_rate": (r.final or {}).get("success_rate"),
+            }  # fmt: skip
+            for r in rep.runs
+        ],
+        "figures": [str(f) for f in figures],
+        "health": rep.health,
+        "warnings": rep.warnings,
+    }
+
+
+def to_json(rep: Report, figures: list[Path]) -> str:
+    return json.dumps(to_dict(rep, figures), indent=2) + "\n"
+
+
+def to_csv(rep: Report) -> str:
+    """One row per number: metric, task, method, mean, std, seeds."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["metric", "task", "method", "mean", "std", "n_seeds", "seeds"])
+
+    def row(metric: str, t: str, m: str, s: Stat) -> None:
+        seeds = " ".join(map(str, s.seeds))
+        w.writerow([metric, t, method_name(m), f"{s.mean:.4f}", f"{s.std:.4f}", s.n, seeds])
+
+    for m in rep.methods:
+        for t in rep.tasks:
+            if (t, m) in rep.success:
+                row("success_rate_pct", t, m, rep.success[(t, m)])
+        if m in rep.average:
+            v, n = rep.average[m]
+            w.writerow(["success_rate_pct", f"Average ({n} tasks)", method_name(m), f"{v:.4f}"])
+    for m in rep.methods:
+        for t in rep.tasks:
+            if (t, m) in rep.fcomp:
+                row("f_comp", t, m, rep.fcomp[(t, m)])
+    return buf.getvalue()
