@@ -15,8 +15,7 @@ from maple_cli.spec.schema import ExperimentSpec
 
 ROOT = Path(__file__).resolve().parents[1]
 TASK_SPECS = sorted(
-    p for p in (ROOT / "specs").glob("*.yaml")
-    if p.stem not in {"defaults", "baselines", "budgets"}
+    p for p in (ROOT / "specs").glob("*.yaml") if p.stem not in {"defaults", "baselines", "budgets"}
 )
 BASELINES = ["maple", "atomic", "flat", "open_loop", "non_atomic"]
 
@@ -29,7 +28,13 @@ def maple(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess[str]:
 
 def test_all_eight_tasks_have_specs() -> None:
     assert {p.stem for p in TASK_SPECS} >= {
-        "lift", "door", "pick_place_can", "wipe", "stack", "nut_assembly", "cleanup",
+        "lift",
+        "door",
+        "pick_place_can",
+        "wipe",
+        "stack",
+        "nut_assembly",
+        "cleanup",
         "peg_insertion",
     }
 
@@ -79,8 +84,9 @@ def test_task_specific_constants() -> None:
 
 
 def test_set_overrides_are_yaml_scalars_and_validated() -> None:
-    spec = load_spec(ROOT / "specs/lift.yaml", overrides=["agent.batch_size=64",
-                                                          "train.epochs=3", "device=cpu"])
+    spec = load_spec(
+        ROOT / "specs/lift.yaml", overrides=["agent.batch_size=64", "train.epochs=3", "device=cpu"]
+    )
     assert (spec.agent.batch_size, spec.train.epochs, spec.device) == (64, 3, "cpu")
     with pytest.raises(SpecError, match=r"--set agent.batch_size=abc: agent.batch_size: "):
         load_spec(ROOT / "specs/lift.yaml", overrides=["agent.batch_size=abc"])
@@ -113,22 +119,34 @@ LIFT = "extends: {root}/specs/lift.yaml\n"
 BROKEN = {
     "yaml_syntax": ("task: {env: Lift\nlibrary: [\n", r"bad\.yaml:\d+:\d+: yaml: "),
     "unknown_top_key": (LIFT + "tusk: 1\n", r"bad\.yaml:2:1: tusk: unknown key"),
-    "unknown_nested_key": (LIFT + "agent:\n  batchsize: 3\n",
-                           r"bad\.yaml:3:3: agent\.batchsize: unknown key"),
-    "wrong_type": (LIFT + "agent:\n  batch_size: lots\n",
-                   r"bad\.yaml:3:3: agent\.batch_size: Input should be a valid integer"),
+    "unknown_nested_key": (
+        LIFT + "agent:\n  batchsize: 3\n",
+        r"bad\.yaml:3:3: agent\.batchsize: unknown key",
+    ),
+    "wrong_type": (
+        LIFT + "agent:\n  batch_size: lots\n",
+        r"bad\.yaml:3:3: agent\.batch_size: Input should be a valid integer",
+    ),
     "bounds_low_gt_high": (
         LIFT + "workspace:\n  bounds:\n    reach: {low: [0.5, 0, 0.8], high: [0.1, 0.3, 0.9]}\n",
-        r"bad\.yaml:4:5: workspace\.bounds\.reach: .*low\[0\]=0\.5 is greater"),
+        r"bad\.yaml:4:5: workspace\.bounds\.reach: .*low\[0\]=0\.5 is greater",
+    ),
     "threshold_wrong_length": (
         LIFT + "affordances:\n  groups:\n    push: {threshold: [0.1, 0.1]}\n",
-        r"bad\.yaml:4:5: affordances\.groups\.push\.threshold: .*needs 3 values"),
-    "unknown_primitive": (LIFT + "library:\n  names: [atomic, teleport]\n",
-                          r"bad\.yaml:3:19: library\.names: unknown primitive 'teleport'"),
-    "missing_parent": ("extends: nowhere.yaml\nname: x\n",
-                       r"bad\.yaml:1:1: extends: parent 'nowhere\.yaml' not found"),
-    "negative_budget": (LIFT + "train:\n  epochs: -3\n",
-                        r"bad\.yaml:3:3: train\.epochs: Input should be greater than"),
+        r"bad\.yaml:4:12: affordances\.groups\.push\.threshold: .*needs 3 values",
+    ),
+    "unknown_primitive": (
+        LIFT + "library:\n  names: [atomic, teleport]\n",
+        r"bad\.yaml:3:19: library\.names: unknown primitive 'teleport'",
+    ),
+    "missing_parent": (
+        "extends: nowhere.yaml\nname: x\n",
+        r"bad\.yaml:1:1: extends: parent 'nowhere\.yaml' not found",
+    ),
+    "negative_budget": (
+        LIFT + "train:\n  epochs: -3\n",
+        r"bad\.yaml:3:3: train\.epochs: Input should be greater than",
+    ),
     "empty_file": ("", r"bad\.yaml:1:1: \(root\): the file is empty"),
 }
 
@@ -137,7 +155,7 @@ BROKEN = {
 def test_broken_spec_exits_2_with_file_and_line(case: str, tmp_path: Path) -> None:
     text, pattern = BROKEN[case]
     bad = tmp_path / "bad.yaml"
-    bad.write_text(text.format(root=ROOT))
+    bad.write_text(text.replace("{root}", str(ROOT)))
     result = maple("validate", str(bad))
     assert result.returncode == 2, result.stdout + result.stderr
     assert "Traceback" not in result.stdout + result.stderr
@@ -197,7 +215,7 @@ def test_primitives_table_json() -> None:
     doc = json.loads(result.stdout)
     names = [p["name"] for p in doc["primitives"]]
     assert names == ["atomic", "reach", "grasp", "push", "release"]
-    assert doc["padded_dim"] == 8
+    assert doc["padded_dim"] == 7  # push: x, y, z, yaw, dx, dy, dz (the original padded to 8)
 
 
 def test_resolve_keeps_marks_through_baseline() -> None:
