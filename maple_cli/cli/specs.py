@@ -92,7 +92,7 @@ def primitives(
             "padded_dim": padded,
             "step_cap": p.step_cap,
             "affordance": p.affordance,
-            "file": str(f),
+            "file": _short(f),
         }
         for p, f in zip(prims, files, strict=True)
     ]
@@ -112,6 +112,14 @@ def primitives(
             r["file"],
         )
     stdout.print(table)
+
+
+def _short(path: Path) -> str:
+    """A path relative to the working directory when it lies below it."""
+    try:
+        return str(path.resolve().relative_to(Path.cwd()))
+    except ValueError:
+        return str(path)
 
 
 def _atomic_dim(controller: str, gripper: bool) -> int:
