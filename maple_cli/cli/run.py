@@ -1,9 +1,177 @@
-"""`maple run` commands (being written; see the issue tracker)."""
+"""`maple run`: train one (task, baseline, seed) into runs/<spec>/<baseline>/seed_<n>/."""
 
 from __future__ import annotations
 
+import shlex
+import signal
+import sys
+from pathlib import Path
+from typing import Any
+
 import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+from maple_cli.cli.common import OK, RUNTIME_ERROR, emit_json, fail
+
+INTERRUPTED = 130
+"""Exit code after a Ctrl-C that stopped the run at a checkpoint (128 + SIGINT)."""
+
+
+class _Bar:
+    """Rich progress bar on stderr: atomic steps, epoch, last eval success, updates/s, ETA.
+
+    When stderr is not a terminal (nohup, a sweep's log file) it prints one plain line per
+    epoch instead, so that a log shows how the run went.
+    """
+
+    def __init__(self, enabled: bool):
+        self.progress: Progress | None = None
+        self.lines = enabled and not sys.stderr.isatty()
+        self._last_epoch = -1
+        if not enabled or self.lines:
+            return
+        self.progress = Progress(
+            TextColumn("[bold]{task.fields[phase]:<6}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("steps  epoch {task.fields[epoch]}"),
+            TextColumn("success {task.fields[success]}"),
+            TextColumn("{task.fields[ups]} upd/s"),
+            TextColumn("ETA {task.fields[eta]}"),
+            console=Console(stderr=True),
+            transient=False,
+        )
+        self.task = self.progress.add_task(
+            "run", total=None, phase="start", epoch="-", success="-", ups="-", eta="-"
+        )
+
+    def __enter__(self) -> _Bar:
+        if self.progress is not None:
+            self.progress.start()
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        if self.progress is not None:
+            self.progress.stop()
+
+    def __call__(self, p: dict[str, Any]) -> None:
+        from maple_cli.runner import seconds_str
+
+        success = p["last_success"]
+        ups = p["updates_per_s"]
+        if self.lines:
+            if p["epoch"] != self._last_epoch or p["phase"] == "eval":
+                self._last_epoch = p["epoch"]
+                typer.echo(
+                    f"{p['phase']} epoch {p['epoch']}/{p['epochs']} steps {p['atomic_steps']}"
+                    f"/{p['total_steps']} success "
+                    f"{'-' if success is None else f'{100 * success:.0f}%'} upd/s "
+                    f"{'-' if ups is None else f'{ups:.1f}'} ETA {seconds_str(p['eta_s'])}",
+                    err=True,
+                )
+            return
+        if self.progress is None:
+            return
+        self.progress.update(
+            self.task,
+            completed=p["atomic_steps"],
+            total=p["total_steps"],
+            phase=p["phase"],
+            epoch=f"{p['epoch']}/{p['epochs']}",
+            success="-" if success is None else f"{100 * success:.0f}%",
+            ups="-" if ups is None else f"{ups:.1f}",
+            eta=seconds_str(p["eta_s"]),
+        )
+
+
+def run(
+    spec_path: Path = typer.Argument(
+        ..., metavar="SPEC", help="A task spec, e.g. specs/lift.yaml."
+    ),
+    baseline: str = typer.Option("maple", "--baseline", "-b", help="Baseline from baselines.yaml."),
+    seed: int | None = typer.Option(None, "--seed", help="Overrides the spec's seed."),
+    budget: str = typer.Option("quick", "--budget", help="smoke | quick | paper (budgets.yaml)."),
+    sets: list[str] = typer.Option([], "--set", help="Override: dotted.key=VALUE (repeatable)."),
+    runs_dir: Path = typer.Option(Path("runs"), "--runs-dir", help="Root of the run folders."),
+    resume: bool = typer.Option(False, "--resume", help="Continue from the last checkpoint."),
+    as_json: bool = typer.Option(False, "--json", help="Print the final metrics as JSON."),
+    progress: bool = typer.Option(
+        True, "--progress/--no-progress", help="Show the progress bar on stderr."
+    ),
+) -> None:
+    """Train one (task, baseline, seed): warm-up, epochs of exploration and gradient steps,
+    evaluations, checkpoints. Ctrl-C stops after a checkpoint; --resume continues."""
+    from maple_cli import run_folder as rf
+    from maple_cli.runner import RunFolderError, Runner, check_folder, resume_diff
+    from maple_cli.spec.loader import SpecError, load_spec
+
+    overrides = list(sets) + ([f"seed={seed}"] if seed is not None else [])
+    try:
+        spec = load_spec(spec_path, baseline=baseline, budget=budget, overrides=overrides)
+    except SpecError as exc:
+        fail(exc.errors)
+    folder = rf.run_folder(runs_dir, spec)
+    try:
+        state = check_folder(folder, resume)
+        if state != "fresh" and (folder / "spec.yaml").is_file():
+            diffs = resume_diff(rf.spec_from_yaml(folder / "spec.yaml"), spec)
+            if diffs:
+                fail([f"{folder}: --resume with a different spec ({d})" for d in diffs])
+        if state == "done" and spec.train.epochs <= rf.read_json(folder / "run.json")["epoch"]:
+            final = rf.read_json(folder / "final.json")
+            typer.echo(f"{folder}: already finished; nothing to resume", err=True)
+            if as_json:
+                emit_json({"run_folder": str(folder), "status": "done", **final})
+            raise typer.Exit(OK)
+        runner = Runner(
+            spec,
+            folder,
+            budget=budget,
+            command=shlex.join(["maple", *sys.argv[1:]]),
+            progress=_Bar(progress),
+        )
+    except RunFolderError as exc:
+        fail([str(exc)])
+
+    interrupts = 0
+
+    def on_signal(signum: int, frame: Any) -> None:
+        nonlocal interrupts
+        interrupts += 1
+        if interrupts > 1:
+            raise KeyboardInterrupt
+        typer.echo("\nstopping after a checkpoint (Ctrl-C again to abort)", err=True)
+        runner.request_stop()
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        with runner.progress:
+            final = runner.run(resume=state != "fresh")
+    except KeyboardInterrupt:
+        fail([f"{folder}: aborted without a checkpoint past the last one"], INTERRUPTED)
+    except RunFolderError as exc:
+        fail([str(exc)])
+    except Exception as exc:  # runtime failure: one line here, the traceback in error.log
+        fail([f"{type(exc).__name__}: {exc} (traceback in {folder / 'error.log'})"], RUNTIME_ERROR)
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+    if final is None:
+        typer.echo(f"{folder}: stopped at a checkpoint; continue with --resume", err=True)
+        raise typer.Exit(INTERRUPTED)
+    summary = {"run_folder": str(folder), "status": "done", **final}
+    if as_json:
+        emit_json(summary)
+    else:
+        typer.echo(
+            f"{folder}: success {100 * final['success_rate']:.0f}% over {final['episodes']} "
+            f"episodes, reward {final['reward_norm']:.1f}/100, {final['atomic_steps']} "
+            f"atomic steps, {final['wall_s']:.0f} s",
+            err=True,
+        )
 
 
 def register(app: typer.Typer) -> None:
     """Add this module's commands to the app."""
+    app.command("run")(run)

@@ -1,0 +1,563 @@
+"""The training loop of Algorithm 1: warm-up, epochs of (explore, train), evaluate, checkpoint.
+
+One replay transition per primitive call; the discount is per call (the agent's gamma). A
+call whose info says `discard` (it overran the episode's atomic-step budget) is not stored
+and ends the episode. Exploration episodes never cross an epoch boundary: an epoch collects
+whole episodes until it has `train.expl_steps_per_epoch` atomic steps, so a checkpoint
+never has to hold a simulator mid-episode.
+
+Every place where the loop may stop (between episodes, between gradient steps) is a safe
+point: a stop request (Ctrl-C) writes a checkpoint there, and `resume` continues from it
+with every counter, RNG state, the buffer and the agent as they were. Evaluation rounds are
+not split: one interrupted is redone.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import random
+import sys
+import time
+import traceback
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from maple_cli import run_folder as rf
+from maple_cli.spec.schema import ExperimentSpec
+
+ProgressFn = Callable[[dict[str, Any]], None]
+
+
+class RunFolderError(Exception):
+    """The run folder cannot be used as asked (bad input: exit 2)."""
+
+
+def resolve_device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise RunFolderError("device: cuda was asked for but no CUDA GPU is visible; use cpu")
+    return torch.device(name)
+
+
+def check_folder(folder: Path, resume: bool) -> str:
+    """'fresh', 'resume' or 'done'; raises RunFolderError when the folder must not be used."""
+    info_path = folder / "run.json"
+    if not info_path.is_file():
+        if folder.exists() and any(folder.iterdir()) and not resume:
+            raise RunFolderError(
+                f"{folder}: exists and is not empty; pass --resume, choose another "
+                f"--runs-dir or --seed, or delete the folder"
+            )
+        return "fresh"
+    try:
+        info = rf.read_json(info_path)
+    except (OSError, ValueError):
+        info = {"status": "unknown"}
+    status = info.get("status", "unknown")
+    if not resume:
+        what = "finished" if status == "done" else f"started (status {status})"
+        raise RunFolderError(
+            f"{folder}: a run was already {what} here; pass --resume to continue it, or "
+            f"choose another --runs-dir or --seed, or delete the folder"
+        )
+    pid = info.get("pid")
+    if status == "running" and isinstance(pid, int) and pid != os.getpid() and _alive(pid):
+        raise RunFolderError(f"{folder}: process {pid} is still running this run; stop it first")
+    if status == "done":
+        return "done"
+    return "resume"
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    try:  # a zombie (killed child not yet reaped) is not running
+        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
+    except (OSError, IndexError):
+        return True
+
+
+def resume_diff(saved: ExperimentSpec, new: ExperimentSpec) -> list[str]:
+    """Fields that differ between the saved and the asked-for spec (train.epochs may grow)."""
+    a, b = saved.model_dump(mode="json"), new.model_dump(mode="json")
+    diffs: list[str] = []
+
+    def walk(x: Any, y: Any, path: str) -> None:
+        if isinstance(x, dict) and isinstance(y, dict):
+            for k in sorted(set(x) | set(y)):
+                walk(x.get(k), y.get(k), f"{path}.{k}" if path else k)
+        elif x != y and path not in ("train.epochs", "device"):
+            diffs.append(f"{path}: run has {x!r}, asked {y!r}")
+
+    walk(a, b, "")
+    return diffs
+
+
+@dataclass
+class EpisodeResult:
+    calls: int = 0
+    atomic_steps: int = 0
+    task_reward: float = 0.0
+    ret: float = 0.0
+    success: bool = False
+    sketch: list[str] = field(default_factory=list)
+
+
+def _new_counters() -> dict[str, Any]:
+    return {
+        "atomic_steps": 0,  # exploration + warm-up atomic steps: the x-axis of every curve
+        "warmup_steps": 0,
+        "epoch": 0,  # completed epochs
+        "epoch_expl_steps": 0,
+        "epoch_train_steps": 0,
+        "grad_steps": 0,
+        "transitions": 0,
+        "train_episodes": 0,
+        "eval_episodes": 0,
+        "sim_steps": 0,  # every atomic step simulated (eval included): the logs' clock
+        "wall_s": 0.0,
+        "metrics_rows": 0,
+        "last_success": None,
+        "since_eval": {"loss_sums": {}, "updates": 0, "train_s": 0.0, "alphas": {}},
+    }
+
+
+class Runner:
+    """One (task, baseline, seed) run writing its run folder; `run()` returns final.json."""
+
+    def __init__(
+        self,
+        spec: ExperimentSpec,
+        folder: Path,
+        *,
+        budget: str | None = None,
+        command: str = "",
+        env: Any = None,
+        progress: ProgressFn | None = None,
+    ):
+        self.spec = spec
+        self.folder = Path(folder)
+        self.budget = budget
+        self.command = command
+        self.progress = progress
+        self.device = resolve_device(spec.device)
+        self._own_env = env is None
+        self.env = env
+        self._stop = False
+        self.logger: Any = None
+        self._open_segment: int | None = None
+        self._logger_state: dict[str, Any] | None = None
+        self.metrics = rf.MetricsFile(self.folder / "metrics.jsonl")
+        self.c = _new_counters()
+        self._session_t0 = time.monotonic()
+        self._wall_base = 0.0
+        self._t_step = 0.015  # seconds per atomic step and per update, refined as it runs
+        self._t_update = 0.05
+        self.info: dict[str, Any] = {}
+
+    # ----------------------------------------------------------------------------- set-up
+    def request_stop(self) -> None:
+        """Stop at the next safe point after writing a checkpoint (signal-handler safe)."""
+        self._stop = True
+
+    def _build(self) -> None:
+        from maple_cli.agents import ReplayBuffer, make_agent
+
+        spec = self.spec
+        random.seed(spec.seed)
+        np.random.seed(spec.seed % 2**32)
+        torch.manual_seed(spec.seed)
+        if self.env is None:
+            from maple_cli.envs import build_env
+
+            self.env = build_env(spec)
+        env = self.env
+        self.agent = make_agent(
+            env.obs_dim, list(env.param_dims), spec.agent, device=self.device, seed=spec.seed
+        )
+        self.buffer = ReplayBuffer(
+            spec.agent.buffer_size, env.obs_dim, env.max_param_dim, spec.agent.max_calls
+        )
+        self.rng = np.random.default_rng([spec.seed, 0])
+        self.eval_seeds = np.random.SeedSequence([spec.seed, 1]).generate_state(
+            max(spec.eval.episodes, spec.eval.final_episodes)
+        )
+
+    def _open_logger(self) -> None:
+        if not self.spec.logging.mcap:
+            return
+        try:
+            from maple_cli.logging.mcap_log import EpisodeLogger
+        except ImportError:
+            print("warning: maple_cli.logging.mcap_log is missing; no MCAP logs", file=sys.stderr)
+            return
+        self.logger = EpisodeLogger(
+            self.folder / "episodes", atomic_poses=self.spec.logging.atomic_poses
+        )
+        if self._logger_state:
+            self.logger.load_state_dict(self._logger_state)
+        self._segment(self.c["epoch"])
+
+    def _segment(self, epoch: int) -> None:
+        if self.logger is not None and epoch != self._open_segment:
+            self.logger.open_segment(epoch)
+            self._open_segment = epoch
+
+    def _write_info(self, status: str, error: str | None = None) -> None:
+        self.info.update(
+            status=status,
+            updated=rf.now_iso(),
+            epoch=self.c["epoch"],
+            total_epochs=self.spec.train.epochs,
+            atomic_steps=self.c["atomic_steps"],
+            error=error,
+        )
+        rf.atomic_write_json(self.folder / "run.json", self.info)
+
+    def _start_info(self, started: str | None) -> None:
+        spec = self.spec
+        self.info = {
+            "name": spec.name,
+            "task": spec.task.env,
+            "baseline": spec.baseline,
+            "seed": spec.seed,
+            "budget": self.budget,
+            "version": rf.package_version(),
+            "git_rev": rf.git_revision(),
+            "command": self.command,
+            "status": "running",
+            "pid": os.getpid(),
+            "started": started or rf.now_iso(),
+            "updated": rf.now_iso(),
+            "epoch": 0,
+            "total_epochs": spec.train.epochs,
+            "atomic_steps": 0,
+            "error": None,
+            "device": str(self.device),
+        }
+
+    # ----------------------------------------------------------------------------- state
+    def _wall(self) -> float:
+        return self._wall_base + time.monotonic() - self._session_t0
+
+    def _save(self) -> None:
+        self.c["wall_s"] = self._wall()
+        state = {
+            "format": 1,
+            "agent": self.agent.state_dict(),
+            "buffer": self.buffer.state_dict(),
+            "rng": {
+                "runner": self.rng.bit_generator.state,
+                "numpy": np.random.get_state(),
+                "python": random.getstate(),
+                "torch": torch.get_rng_state(),
+                "cuda": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else None,
+            },
+            "counters": self.c,
+            "logger": self.logger.state_dict() if self.logger is not None else None,
+        }
+        rf.save_checkpoint(self.folder, state)
+        self._write_info("running")
+
+    def _load(self, state: dict[str, Any]) -> None:
+        self.agent.load_state_dict(state["agent"])
+        self.buffer.load_state_dict(state["buffer"])
+        rng = state["rng"]
+        self.rng.bit_generator.state = rng["runner"]
+        np.random.set_state(rng["numpy"])
+        random.setstate(rng["python"])
+        torch.set_rng_state(rng["torch"])
+        if rng.get("cuda") is not None and torch.cuda.is_available():
+            torch.cuda.set_rng_state_all(rng["cuda"])
+        self.c = state["counters"]
+        self._logger_state = state.get("logger")
+        self._wall_base = float(self.c["wall_s"])
+        self._session_t0 = time.monotonic()
+        self.metrics.truncate(self.c["metrics_rows"])
+
+    # ----------------------------------------------------------------------------- loop
+    def run(self, resume: bool = False) -> dict[str, Any] | None:
+        """Train to the end (returns final.json's content) or to a stop request (None)."""
+        self.folder.mkdir(parents=True, exist_ok=True)
+        started = None
+        state = None
+        if resume and (self.folder / "run.json").is_file():
+            started = rf.read_json(self.folder / "run.json").get("started")
+            state = rf.load_checkpoint(self.folder)
+        self._start_info(started)
+        rf.atomic_write_bytes(self.folder / "spec.yaml", rf.spec_to_yaml(self.spec).encode())
+        self._write_info("running")
+        try:
+            self._build()
+            if state is not None:
+                self._load(state)
+            elif self.metrics.path.exists():
+                self.metrics.truncate(0)
+            self._open_logger()
+            finished = self._loop()
+        except BaseException as exc:
+            self._write_info("failed", f"{type(exc).__name__}: {exc}")
+            (self.folder / "error.log").write_text(traceback.format_exc())
+            raise
+        finally:
+            self._close()
+        if not finished:
+            self._write_info("stopped")
+            return None
+        self._write_info("done")
+        return rf.read_json(self.folder / "final.json")
+
+    def _close(self) -> None:
+        if self.logger is not None:
+            self.logger.close()
+            self.logger = None
+        if self._own_env and self.env is not None:
+            self.env.close()
+            self.env = None
+
+    def _loop(self) -> bool:
+        spec, c = self.spec, self.c
+        tr = spec.train
+        while c["warmup_steps"] < tr.warmup_steps:
+            if self._stop:
+                self._save()
+                return False
+            steps = self._episode("train", store=True).atomic_steps
+            c["warmup_steps"] += steps
+            if c["warmup_steps"] >= tr.warmup_steps:
+                self._save()  # warm-up can be long: never redo it
+        while c["epoch"] < tr.epochs:
+            n = c["epoch"] + 1
+            if c["epoch"] % spec.logging.segment_epochs == 0:
+                self._segment(c["epoch"])
+            while c["epoch_expl_steps"] < tr.expl_steps_per_epoch:
+                if self._stop:
+                    self._save()
+                    return False
+                c["epoch_expl_steps"] += self._episode("train", store=True).atomic_steps
+            if not self._train():
+                self._save()
+                return False
+            last = n == tr.epochs
+            if n % spec.eval.every == 0 or last:
+                self._evaluate(final=last)
+            c["epoch"] = n
+            c["epoch_expl_steps"] = c["epoch_train_steps"] = 0
+            if n % tr.checkpoint_every == 0 or last:
+                self._save()
+            else:
+                self._write_info("running")
+            if self._stop and not last:
+                self._save()
+                return False
+        return True
+
+    def _train(self) -> bool:
+        """The epoch's gradient steps; False when a stop request interrupted them."""
+        spec, c = self.spec, self.c
+        acc = c["since_eval"]
+        bs = spec.agent.batch_size
+        while c["epoch_train_steps"] < spec.train.train_steps_per_epoch:
+            if self._stop:
+                return False
+            if self.buffer.size == 0:
+                c["epoch_train_steps"] = spec.train.train_steps_per_epoch
+                break
+            t0 = time.perf_counter()
+            batch = self.buffer.sample(bs, self.rng, self.device)
+            out = self.agent.update(batch, c["epoch"])
+            dt = time.perf_counter() - t0
+            acc["train_s"] += dt
+            acc["updates"] += 1
+            self._t_update = 0.95 * self._t_update + 0.05 * dt
+            for k, v in out.items():
+                v = float(v)
+                if k.startswith("alpha"):
+                    acc["alphas"][k] = v
+                else:
+                    acc["loss_sums"][k] = acc["loss_sums"].get(k, 0.0) + v
+            c["epoch_train_steps"] += 1
+            c["grad_steps"] += 1
+            if c["epoch_train_steps"] % 10 == 0:
+                self._report("train")
+        return True
+
+    def _episode(
+        self, mode: str, *, store: bool, seed: int | None = None, deterministic: bool = False
+    ) -> EpisodeResult:
+        """One episode of calls; exploration episodes fill the buffer and the counters."""
+        env, c = self.env, self.c
+        if seed is None:
+            seed = int(self.rng.integers(2**31 - 1))
+        train = mode == "train"
+        episode_no = c["train_episodes"] if train else c["eval_episodes"]
+        every = self.spec.logging.train_episodes_every
+        log = self.logger is not None and (not train or (every > 0 and episode_no % every == 0))
+        dt_sim = 1.0 / self.spec.task.control_freq
+        res = EpisodeResult()
+        t0 = time.perf_counter()
+        obs = env.reset(seed=seed)
+        while True:
+            a, x = self.agent.act(obs, res.calls, deterministic)
+            next_obs, r, done, info = env.step(int(a), x)
+            steps = int(info["atomic_steps"])
+            res.atomic_steps += steps
+            c["sim_steps"] += steps
+            if train:
+                c["atomic_steps"] += steps
+            if log:
+                self.logger.log_call(
+                    episode=episode_no,
+                    call=res.calls,
+                    mode=mode,
+                    info=info,
+                    params=[float(v) for v in np.asarray(x).ravel()],
+                    reward=float(r),
+                    sim_time=c["sim_steps"] * dt_sim,
+                )
+            if info.get("discard"):
+                break  # overran the budget: outside the episode, not a transition
+            if store:
+                # The step budget running out is a time limit, not a terminal state: the
+                # target bootstraps through it. Only an end before the budget is terminal.
+                terminal = bool(done) and int(info["steps_used"]) < env.horizon
+                self.buffer.add(
+                    obs, res.calls, int(a), x, float(r), next_obs, res.calls + 1, terminal
+                )
+                c["transitions"] += 1
+            res.task_reward += float(info["task_reward_sum"])
+            res.ret += float(r)
+            res.success = res.success or bool(info["task_success_any"])
+            res.sketch.append(str(info["primitive"]))
+            res.calls += 1
+            obs = next_obs
+            if done:
+                break
+        if res.atomic_steps:
+            per = (time.perf_counter() - t0) / res.atomic_steps
+            self._t_step = 0.8 * self._t_step + 0.2 * per
+        if log:
+            self.logger.log_episode(
+                episode=episode_no,
+                mode=mode,
+                summary={
+                    "calls": res.calls,
+                    "atomic_steps": res.atomic_steps,
+                    "task_reward": res.task_reward,
+                    "reward_norm": self._norm(res.task_reward),
+                    "return": res.ret,
+                    "success": res.success,
+                    "sketch": res.sketch,
+                    "epoch": c["epoch"],
+                },
+                sim_time=c["sim_steps"] * dt_sim,
+            )
+        c["train_episodes" if train else "eval_episodes"] += 1
+        self._report("warmup" if c["warmup_steps"] < self.spec.train.warmup_steps else mode)
+        return res
+
+    def _norm(self, task_reward: float) -> float:
+        """The paper's 0-100 episode score: summed task reward / (horizon x reward_scale)."""
+        t = self.spec.task
+        return 100.0 * task_reward / (t.horizon * t.reward_scale)
+
+    def _evaluate(self, final: bool) -> None:
+        spec, c = self.spec, self.c
+        n = spec.eval.final_episodes if final else spec.eval.episodes
+        results = [
+            self._episode("eval", store=False, seed=int(s), deterministic=True)
+            for s in self.eval_seeds[:n]
+        ]
+        acc = c["since_eval"]
+        ups = acc["updates"] / acc["train_s"] if acc["train_s"] > 0 else 0.0
+        row = {
+            "epoch": c["epoch"] + 1,
+            "atomic_steps": c["atomic_steps"],
+            "wall_s": round(self._wall(), 3),
+            "success_rate": float(np.mean([r.success for r in results])),
+            "reward_norm": float(np.mean([self._norm(r.task_reward) for r in results])),
+            "return_mean": float(np.mean([r.ret for r in results])),
+            "episodes": n,
+            "losses": {k: v / max(acc["updates"], 1) for k, v in acc["loss_sums"].items()},
+            "alpha_task": acc["alphas"].get("alpha_task"),
+            "alpha_param": acc["alphas"].get("alpha_param"),
+            "updates_per_s": round(ups, 3),
+            "grad_steps": c["grad_steps"],
+            "transitions": c["transitions"],
+        }
+        self.metrics.append(row)
+        c["metrics_rows"] += 1
+        c["last_success"] = row["success_rate"]
+        c["since_eval"] = {"loss_sums": {}, "updates": 0, "train_s": 0.0, "alphas": {}}
+        if self.logger is not None:
+            self.logger.log_metrics(row, c["sim_steps"] / spec.task.control_freq)
+        if final:
+            rf.atomic_write_json(
+                self.folder / "final.json",
+                {
+                    "success_rate": row["success_rate"],
+                    "reward_norm": row["reward_norm"],
+                    "episodes": n,
+                    "atomic_steps": c["atomic_steps"],
+                    "sketches": [r.sketch for r in results],
+                    "successes": [r.success for r in results],
+                    "epoch": c["epoch"] + 1,
+                    "wall_s": row["wall_s"],
+                },
+            )
+        self._report("eval")
+
+    # ----------------------------------------------------------------------------- progress
+    def _remaining_s(self) -> float:
+        spec, c = self.spec, self.c
+        tr = spec.train
+        left_epochs = tr.epochs - c["epoch"]
+        steps = max(tr.warmup_steps - c["warmup_steps"], 0)
+        steps += max(left_epochs * tr.expl_steps_per_epoch - c["epoch_expl_steps"], 0)
+        updates = max(left_epochs * tr.train_steps_per_epoch - c["epoch_train_steps"], 0)
+        done_ep = c["epoch"]
+        evals = sum(1 for n in range(done_ep + 1, tr.epochs + 1) if n % spec.eval.every == 0) + (
+            0 if tr.epochs % spec.eval.every == 0 else 1
+        )
+        steps += evals * spec.eval.episodes * spec.task.horizon
+        return steps * self._t_step + updates * self._t_update
+
+    def total_steps(self) -> int:
+        tr = self.spec.train
+        return tr.warmup_steps + tr.epochs * tr.expl_steps_per_epoch
+
+    def _report(self, phase: str) -> None:
+        if self.progress is None:
+            return
+        c = self.c
+        acc = c["since_eval"]
+        self.progress(
+            {
+                "phase": phase,
+                "atomic_steps": c["atomic_steps"],
+                "total_steps": self.total_steps(),
+                "epoch": c["epoch"],
+                "epochs": self.spec.train.epochs,
+                "last_success": c["last_success"],
+                "updates_per_s": acc["updates"] / acc["train_s"] if acc["train_s"] else None,
+                "eta_s": self._remaining_s(),
+            }
+        )
+
+
+def seconds_str(s: float | None) -> str:
+    if s is None or not math.isfinite(s):
+        return "-"
+    s = int(s)
+    return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}"

@@ -1,0 +1,217 @@
+"""The training runner on the toy PAMDP: run folder, determinism, stop/resume, discards."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+import yaml
+from toy_pamdp import ToyPAMDP
+
+from maple_cli import run_folder as rf
+from maple_cli.runner import Runner
+from maple_cli.spec.schema import ExperimentSpec
+
+VOLATILE = ("wall_s", "updates_per_s")
+
+
+def toy_spec(**sections: dict) -> ExperimentSpec:
+    data = {
+        "name": "toy",
+        "task": {"env": "Lift", "horizon": 6, "reward_scale": 1.0},
+        "library": {"names": ["miss", "hit"]},
+        "agent": {
+            "hidden_sizes": [32, 32],
+            "batch_size": 64,
+            "buffer_size": 5000,
+            "lr": 1e-3,
+            "tau": 5e-3,
+            "max_calls": 6,
+            "high_entropy": {"epochs": 0},
+        },
+        "train": {
+            "epochs": 6,
+            "warmup_steps": 60,
+            "expl_steps_per_epoch": 60,
+            "train_steps_per_epoch": 30,
+            "checkpoint_every": 2,
+        },
+        "eval": {"every": 2, "episodes": 5, "final_episodes": 8},
+        "device": "cpu",
+    }
+    for key, value in sections.items():
+        data[key] = {**data.get(key, {}), **value}
+    return ExperimentSpec.model_validate(data)
+
+
+def stable(rows: list[dict]) -> list[dict]:
+    return [{k: v for k, v in r.items() if k not in VOLATILE} for r in rows]
+
+
+@pytest.fixture(autouse=True)
+def _threads():
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
+def test_run_folder_holds_everything(tmp_path: Path) -> None:
+    spec = toy_spec()
+    seen: list[dict] = []
+    final = Runner(
+        spec, tmp_path, budget="toy", command="maple run x", env=ToyPAMDP(), progress=seen.append
+    ).run()
+    assert final is not None
+
+    info = json.loads((tmp_path / "run.json").read_text())
+    for key in (
+        "name",
+        "task",
+        "baseline",
+        "seed",
+        "budget",
+        "version",
+        "git_rev",
+        "command",
+        "status",
+        "pid",
+        "started",
+        "updated",
+        "epoch",
+        "total_epochs",
+        "atomic_steps",
+        "error",
+    ):
+        assert key in info, key
+    assert info["status"] == "done" and info["epoch"] == 6 and info["budget"] == "toy"
+    assert info["command"] == "maple run x" and info["error"] is None
+
+    saved = ExperimentSpec.model_validate(yaml.safe_load((tmp_path / "spec.yaml").read_text()))
+    assert saved == spec
+
+    rows = [json.loads(line) for line in (tmp_path / "metrics.jsonl").read_text().splitlines()]
+    assert [r["epoch"] for r in rows] == [2, 4, 6]
+    assert [r["episodes"] for r in rows] == [5, 5, 8]
+    steps = [r["atomic_steps"] for r in rows]
+    assert steps == sorted(steps) and steps[-1] >= 60 + 6 * 60
+    for r in rows:
+        assert 0 <= r["success_rate"] <= 1 and 0 <= r["reward_norm"] <= 100
+        assert r["losses"] and r["alpha_task"] > 0 and r["alpha_param"] > 0
+        assert r["updates_per_s"] > 0
+    assert rows[-1]["grad_steps"] == 6 * 30
+
+    assert set(final) >= {
+        "success_rate",
+        "reward_norm",
+        "episodes",
+        "atomic_steps",
+        "sketches",
+        "successes",
+    }
+    assert final["episodes"] == 8 and len(final["sketches"]) == len(final["successes"]) == 8
+    assert all(s and set(s) <= {"miss", "hit"} for s in final["sketches"])
+    assert final["success_rate"] == rows[-1]["success_rate"]
+
+    ckpt = rf.load_checkpoint(tmp_path)
+    assert ckpt["counters"]["epoch"] == 6 and ckpt["buffer"]["size"] > 0
+    assert set(ckpt["rng"]) >= {"numpy", "python", "torch", "runner"}
+    if (tmp_path / "episodes").exists():
+        assert sorted(p.name for p in (tmp_path / "episodes").glob("*.mcap"))[0] == (
+            "segment_00000.mcap"
+        )
+
+    assert seen and {"atomic_steps", "epoch", "last_success", "updates_per_s", "eta_s"} <= set(
+        seen[-1]
+    )
+    assert [p["atomic_steps"] for p in seen] == sorted(p["atomic_steps"] for p in seen)
+
+
+def test_same_seed_same_metrics_other_seed_differs(tmp_path: Path) -> None:
+    runs = []
+    for name, seed in (("a", 3), ("b", 3), ("c", 4)):
+        spec = toy_spec().model_copy(update={"seed": seed})
+        Runner(spec, tmp_path / name, env=ToyPAMDP()).run()
+        runs.append(rf.MetricsFile(tmp_path / name / "metrics.jsonl").rows())
+    assert stable(runs[0]) == stable(runs[1])
+    assert stable(runs[0]) != stable(runs[2])
+
+
+@pytest.mark.parametrize("stop_at", [100, 250, 381])
+def test_stop_then_resume_equals_uninterrupted(tmp_path: Path, stop_at: int) -> None:
+    """A stop at a safe point (warm-up, exploration or training) plus --resume reproduces
+    the uninterrupted run exactly: the checkpoint holds everything the run depends on."""
+    spec = toy_spec(logging={"mcap": False})
+    Runner(spec, tmp_path / "full", env=ToyPAMDP()).run()
+    full = rf.MetricsFile(tmp_path / "full" / "metrics.jsonl").rows()
+
+    holder: dict[str, Runner] = {}
+
+    def stop_when(p: dict) -> None:
+        if p["atomic_steps"] >= stop_at:
+            holder["r"].request_stop()
+
+    holder["r"] = Runner(spec, tmp_path / "cut", env=ToyPAMDP(), progress=stop_when)
+    assert holder["r"].run() is None
+    info = json.loads((tmp_path / "cut" / "run.json").read_text())
+    assert info["status"] == "stopped" and info["epoch"] < 6
+
+    final = Runner(spec, tmp_path / "cut", env=ToyPAMDP()).run(resume=True)
+    assert final is not None
+    assert stable(rf.MetricsFile(tmp_path / "cut" / "metrics.jsonl").rows()) == stable(full)
+    assert json.loads((tmp_path / "cut" / "run.json").read_text())["status"] == "done"
+
+
+class CountingToy(ToyPAMDP):
+    """The toy that counts the calls it discarded."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.calls = self.discards = 0
+
+    def step(self, index: int, params: np.ndarray):  # type: ignore[override]
+        out = super().step(index, params)
+        self.calls += 1
+        self.discards += bool(out[3]["discard"])
+        return out
+
+
+def test_discarded_calls_are_not_stored_and_rewards_are_normalised(tmp_path: Path) -> None:
+    env = CountingToy()
+    runner = Runner(toy_spec(), tmp_path, env=env)
+    runner._build()
+    results = [runner._episode("train", store=True) for _ in range(40)]
+    assert env.discards > 0  # the untrained policy overruns the budget sometimes
+    assert runner.buffer.size == env.calls - env.discards == sum(r.calls for r in results)
+    # an episode that ended on `hit` before the budget is terminal, a budget end is not
+    done = runner.buffer.done[: runner.buffer.size]
+    hits = runner.buffer.action[: runner.buffer.size] == 1
+    assert set(done[~hits]) == {0.0} and done[hits].all()
+    assert runner._norm(6.0) == pytest.approx(100.0)
+    assert max(r.task_reward for r in results) <= 1.0
+
+
+class RepeatToy(ToyPAMDP):
+    """The toy whose episode ends on the step budget only, as the real tasks' do: `hit`
+    can be called twice (3 + 3 steps), so the best return is 2."""
+
+    def step(self, index: int, params: np.ndarray):  # type: ignore[override]
+        obs, r, _, info = super().step(index, params)
+        return obs, r, bool(info["discard"] or info["steps_used"] >= self.horizon), info
+
+
+def test_runner_learns_the_toy_task(tmp_path: Path) -> None:
+    spec = toy_spec(
+        train={"epochs": 15, "train_steps_per_epoch": 100},
+        agent={"lr": 3e-3},
+        eval={"every": 15, "final_episodes": 20},
+        logging={"mcap": False},
+    )
+    final = Runner(spec, tmp_path, env=RepeatToy()).run()
+    rows = rf.MetricsFile(tmp_path / "metrics.jsonl").rows()
+    # the untrained policy scores about 0.3 (and 0 after the first epochs of `miss`)
+    assert rows[-1]["return_mean"] > 1.7
+    assert sum(s == ["hit", "hit"] for s in final["sketches"]) >= 18
