@@ -1,9 +1,97 @@
-"""`maple rollout` commands (being written; see the issue tracker)."""
+"""`maple rollout SPEC --plan PLAN`: run a scripted plan through the PAMDP env."""
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import typer
+from rich.table import Table
+
+from maple_cli.cli.common import BAD_INPUT, RUNTIME_ERROR, emit_json, fail, stdout
+
+
+def rollout(
+    spec: Path = typer.Argument(..., help="A task spec, e.g. specs/lift.yaml."),
+    plan: Path = typer.Option(..., "--plan", "-p", help="A plan, e.g. specs/plans/lift.yaml."),
+    episodes: int = typer.Option(5, "--episodes", "-n", min=1, help="Seeded episodes to run."),
+    seed: int = typer.Option(0, "--seed", "-s", min=0, help="Seed of the first episode."),
+    sets: list[str] = typer.Option([], "--set", help="Override: dotted.key=VALUE (repeatable)."),
+    video: Path | None = typer.Option(None, "--video", help="Render the episodes to FILE.mp4."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
+) -> None:
+    """Run a plan for N seeded episodes: success rate, task reward, atomic steps, sketches."""
+    from maple_cli.spec.loader import SpecError, load_spec
+
+    try:
+        resolved = load_spec(spec, overrides=sets)
+    except SpecError as exc:
+        fail(exc.errors)
+    if video is not None and video.suffix.lower() != ".mp4":
+        fail([f"{video}: --video: give a file name ending in .mp4"])
+    if video is not None:
+        os.environ.setdefault("MUJOCO_GL", "egl")
+    from maple_cli.envs import build_env
+    from maple_cli.plans import PlanError, load_plan, run_episode, summarize
+
+    try:
+        env = build_env(resolved, render=video is not None)
+    except (SpecError, FileNotFoundError, ValueError) as exc:
+        fail(getattr(exc, "errors", None) or [f"{spec}: {exc}"])
+    try:
+        try:
+            the_plan = load_plan(plan, env)
+        except PlanError as exc:
+            fail(exc.errors, BAD_INPUT)
+        except SpecError as exc:
+            fail(exc.errors, BAD_INPUT)
+        frames: list = []
+        if video is not None:
+            sim = env.env.sim
+
+            def grab() -> None:
+                frames.append(sim.render(width=480, height=360, camera_name="frontview")[::-1])
+
+            env.on_atomic_step = grab
+        try:
+            results = [run_episode(env, the_plan, seed + i) for i in range(episodes)]
+        except Exception as exc:  # noqa: BLE001 - a simulation failure is a runtime error
+            fail([f"{plan}: the rollout failed: {type(exc).__name__}: {exc}"], RUNTIME_ERROR)
+        if video is not None:
+            import imageio.v2 as imageio
+
+            video.parent.mkdir(parents=True, exist_ok=True)
+            imageio.mimwrite(video, frames, fps=resolved.task.control_freq, macro_block_size=8)
+    finally:
+        env.close()
+    summary = {"spec": str(spec), "plan": str(plan), "seed": seed, **summarize(results)}
+    if video is not None:
+        summary["video"] = str(video)
+    if as_json:
+        emit_json(summary)
+        return
+    table = Table(title=f"{resolved.name}: {plan}")
+    for col in ("seed", "success", "task reward", "atomic steps", "sketch"):
+        table.add_column(col)
+    for r in summary["episodes"]:
+        table.add_row(
+            str(r["seed"]),
+            "yes" if r["success"] else "no",
+            f"{r['task_reward']:.1f}",
+            str(r["atomic_steps"]),
+            " ".join(r["sketch"]),
+        )
+    stdout.print(table)
+    line = (
+        f"success {summary['success_rate']:.0%} over {len(results)} episodes, "
+        f"mean task reward {summary['task_reward_mean']:.1f}, "
+        f"mean atomic steps {summary['atomic_steps_mean']:.1f}"
+    )
+    if "wiped_fraction_mean" in summary:
+        line += f", wiped {summary['wiped_fraction_mean']:.0%} of the markers"
+    stdout.print(line)
 
 
 def register(app: typer.Typer) -> None:
     """Add this module's commands to the app."""
+    app.command("rollout")(rollout)

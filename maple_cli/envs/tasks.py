@@ -6,7 +6,12 @@ has no constructor argument for a reference setting, the subclass sets it:
 - Lift: table offset (-0.075, 0, 0.8) (robosuite hard-codes (0, 0, 0.8)); cube half-size
   exactly 0.02 (robosuite draws 0.020..0.022); spawn +-0.03 (as robosuite).
 - Stack: table offset (-0.075, 0, 0.8); cubes 0.02 / 0.025 and spawn +-0.08 (as robosuite).
-- Door, PickPlaceCan, NutAssemblyRound, Wipe: robosuite's own layout (see each class).
+- NutAssemblyRound: pegs moved from robosuite's x = 0.23 to the reference's x = 0.05
+  (y = +-0.1, z = 0.85), inside the table-top workspace bounds.
+- Wipe: 150 markers (robosuite: 100), table top at z 0.8 centred at x = 0.05 (robosuite:
+  z 0.9 at x = 0.15) so that the reference's Wipe bounds cover the marked area, and no early
+  termination (the PAMDP keeps its own budget and never ends an episode on success).
+- Door, PickPlaceCan: robosuite's own layout.
 Subclassing a robosuite environment registers it under the class name, so robosuite.make
 can build it.
 """
@@ -21,7 +26,7 @@ from robosuite.environments.manipulation.lift import Lift
 from robosuite.environments.manipulation.nut_assembly import NutAssemblyRound
 from robosuite.environments.manipulation.pick_place import PickPlaceCan
 from robosuite.environments.manipulation.stack import Stack
-from robosuite.environments.manipulation.wipe import Wipe
+from robosuite.environments.manipulation.wipe import DEFAULT_WIPE_CONFIG, Wipe
 from robosuite.models.arenas import TableArena
 from robosuite.models.objects import BoxObject
 from robosuite.models.tasks import ManipulationTask
@@ -180,6 +185,14 @@ class MapleNutAssemblyRound(MapleTask, NutAssemblyRound):
 
     point_names = ("round_nut", "round_nut_handle", "round_peg")
     yaw_names = ("round_nut",)
+    peg_x = 0.05
+
+    def _load_model(self) -> None:
+        super()._load_model()
+        for name in ("peg1", "peg2"):
+            body = self.model.worldbody.find(f".//body[@name='{name}']")
+            x, y, z = (float(v) for v in body.get("pos").split())
+            body.set("pos", f"{self.peg_x} {y} {z}")
 
     def _setup_references(self) -> None:
         super()._setup_references()
@@ -203,6 +216,16 @@ class MapleWipe(MapleTask, Wipe):
     is wiped, so an affordance group on it scores 0 then (the reference's empty set)."""
 
     point_names = ("unwiped_centroid",)
+    task_config = {
+        **DEFAULT_WIPE_CONFIG,
+        "num_markers": 150,
+        "table_offset": [0.05, 0.0, 0.8],
+        "early_terminations": False,
+    }
+
+    def __init__(self, **kwargs) -> None:
+        kwargs.setdefault("task_config", dict(self.task_config))
+        super().__init__(**kwargs)
 
     def _setup_references(self) -> None:
         super()._setup_references()
