@@ -97,10 +97,13 @@ def test_round_trip_with_reference_reader(tmp_path: Path) -> None:
     assert [f.name for f in files] == ["segment_00000.mcap", "segment_00001.mcap"]
 
     last = 0
+    validators: dict[str, jsonschema.Draft202012Validator] = {}
     for f in files:
         msgs = read_all(f)
-        for topic, _name, data, schema, t in msgs:
-            jsonschema.validate(data, schema)
+        for topic, name, data, schema, t in msgs:
+            if name not in validators:
+                validators[name] = jsonschema.Draft202012Validator(schema)
+            validators[name].validate(data)
             assert t >= last, f"{topic}: time went back"
             last = t
         topics = {m[0] for m in msgs}

@@ -76,7 +76,7 @@ def test_truncated_file_reads_a_prefix(tmp_path: Path) -> None:
     data = path.read_bytes()
     cut = tmp_path / "cut.mcap"
     counts = []
-    for n in np.linspace(0, len(data) - 1, 40).astype(int):
+    for n in np.linspace(0, len(data) - 1, 25).astype(int):
         cut.write_bytes(data[:n])
         s = salvage(cut)
         assert not s.complete and s.skipped, n

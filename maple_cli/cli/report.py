@@ -95,9 +95,9 @@ def episodes(
         emit_json({"run": str(run), "episodes": rows, "warnings": got.warnings})
         return
     t = Table(title=f"{run}: {len(rows)} of {len(got.episodes)} logged episodes")
-    for h, j in [("epoch", "right"), ("mode", "left"), ("ep", "right"), ("steps", "right"),
-                 ("return", "right"), ("task return", "right"), ("success", "left"),
-                 ("sketch", "left")]:  # fmt: skip
+    for h, j in [("epoch", "right"), ("mode", "left"), ("ep", "right"), ("calls", "right"),
+                 ("steps", "right"), ("return", "right"), ("task reward", "right"),
+                 ("success", "left"), ("sketch", "left")]:  # fmt: skip
         t.add_column(h, justify=j, overflow="fold")
 
     def num(x: object) -> str:
@@ -107,7 +107,8 @@ def episodes(
         ok = e.get("success")
         t.add_row(
             str(e.get("epoch", "-")), str(e.get("mode", "-")), str(e.get("episode", "-")),
-            str(e.get("atomic_steps", "-")), num(e.get("return")), num(e.get("task_return")),
+            str(e.get("calls", "-")), str(e.get("atomic_steps", "-")), num(e.get("return")),
+            num(e.get("task_return", e.get("task_reward"))),
             "yes" if ok else "no" if ok is not None else "-", show(e.get("sketch") or []),
         )  # fmt: skip
     stdout.print(t)

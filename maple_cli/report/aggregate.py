@@ -202,14 +202,12 @@ def health(runs: list[Run], root: Path, col: dict[str, str]) -> list[str]:
         per: dict[tuple[str, str], set[int]] = defaultdict(set)
         for r in runs:
             seeds[col[r.label]].add(r.seed)
-            got = per[(col[r.label], r.baseline)]
-            if r.final is not None:
-                got.add(r.seed)
+            per[(col[r.label], r.baseline)].add(r.seed)
         for (task, method), got in sorted(per.items()):
             lack = sorted(seeds[task] - got)
             if lack:
                 lines.append(
-                    f"{task}/{method}: no final result for seed(s) {', '.join(map(str, lack))} "
+                    f"{task}/{method}: no run folder for seed(s) {', '.join(map(str, lack))} "
                     "(other methods of this task have them)"
                 )
     return lines

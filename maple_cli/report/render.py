@@ -107,11 +107,10 @@ def print_table(rep: Report, figures: list[Path], console: Console) -> None:
         console.print(f"  warning: {line}", markup=False, highlight=False)
 
 
-def _md_table(header: list[str], rows: list[list[str]]) -> list[str]:
-    out = [
-        "| " + " | ".join(header) + " |",
-        "|" + "|".join(["---"] + [":---:"] * (len(header) - 1)) + "|",
-    ]
+def _md_table(header: list[str], rows: list[list[str]], left: int = 1) -> list[str]:
+    """A Markdown table; the first `left` columns left-aligned, the others centred."""
+    rule = ["---"] * left + [":---:"] * (len(header) - left)
+    out = ["| " + " | ".join(header) + " |", "|" + "|".join(rule) + "|"]
     return out + ["| " + " | ".join(r) + " |" for r in rows]
 
 
@@ -140,7 +139,7 @@ def to_markdown(rep: Report, figures: list[Path], base: Path | None = None) -> s
             "Most frequent sketches of solved final-evaluation episodes.",
             "",
         ]
-        out += _md_table(["Task", "Method", "Sketch", "Share"], [list(r) for r in rows_s])
+        out += _md_table(["Task", "Method", "Sketch", "Share"], [list(r) for r in rows_s], 4)
         out.append("")
     out += ["## Health", ""]
     out += [f"- {line}" for line in rep.health] or ["- all runs done, logs intact"]

@@ -1,0 +1,256 @@
+"""`maple report` on synthetic run folders with known success rates, curves and sketches:
+the table's means, stds and seed counts, f_comp against hand-computed values, the health
+section, and every output format."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import typer
+from typer.testing import CliRunner
+
+from maple_cli.cli import report as report_cli
+from maple_cli.logging.mcap_log import EpisodeLogger
+from maple_cli.report.aggregate import build_report
+from maple_cli.report.compositionality import f_comp, levenshtein, show, tokens
+from maple_cli.report.load import load_runs
+
+ROOT = Path(__file__).resolve().parents[1]
+DEAD_PID = 2**22 + 12345  # above the default pid_max: no such process
+
+
+def make_run(
+    root: Path,
+    name: str,
+    task: str,
+    baseline: str,
+    seed: int,
+    *,
+    success: float | None,
+    curve: list[float] = (),
+    status: str = "done",
+    sketches: list[list[str]] | None = None,
+    successes: list[bool] | None = None,
+    pid: int = DEAD_PID,
+    error: str | None = None,
+) -> Path:
+    """A run folder as docs/contracts.md describes it (no checkpoint: the report needs none)."""
+    d = root / name / baseline / f"seed_{seed}"
+    d.mkdir(parents=True)
+    info = {
+        "name": name, "task": task, "baseline": baseline, "seed": seed, "budget": "quick",
+        "status": status, "pid": pid, "epoch": len(curve), "total_epochs": 3, "error": error,
+        "updated": "2026-01-01T00:00:00",
+    }  # fmt: skip
+    (d / "run.json").write_text(json.dumps(info))
+    rows = [
+        {"epoch": e, "atomic_steps": 1000 * (e + 1) + seed, "reward_norm": y, "success_rate": 0.0}
+        for e, y in enumerate(curve)
+    ]
+    (d / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    if success is not None:
+        sk = sketches if sketches is not None else [["reach"]] * 4
+        ok = successes if successes is not None else [i < round(4 * success) for i in range(4)]
+        final = {"success_rate": success, "reward_norm": 50.0, "episodes": len(sk),
+                 "atomic_steps": 3000, "sketches": sk, "successes": ok}  # fmt: skip
+        (d / "final.json").write_text(json.dumps(final))
+    return d
+
+
+@pytest.fixture
+def runs(tmp_path: Path) -> Path:
+    root = tmp_path / "runs"
+    lift = [
+        (0, 1.0, [["grasp", "reach", "release"]] * 2 + [["atomic"]], [True, True, False]),
+        (1, 0.9, [["grasp", "reach"], ["push", "atomic"]], [True, True]),
+        (2, 0.8, [["grasp", "atomic"], ["grasp", "atomic"]], [True, True]),
+    ]
+    for seed, sr, sk, ok in lift:
+        c = [10.0 + seed, 20.0 + seed, 30.0 + seed]
+        make_run(root, "lift", "Lift", "maple", seed, success=sr, curve=c, sketches=sk,
+                 successes=ok)  # fmt: skip
+    make_run(root, "lift", "Lift", "atomic", 0, success=0.5, curve=[5.0, 6.0])
+    make_run(root, "lift", "Lift", "atomic", 1, success=0.3, curve=[7.0, 8.0])
+    make_run(root, "door", "Door", "maple", 0, success=0.6, curve=[40.0])
+    make_run(root, "door", "Door", "maple", 1, success=0.8, curve=[60.0])
+    make_run(root, "door", "Door", "atomic", 0, success=0.0, curve=[1.0])
+    make_run(root, "door", "Door", "atomic", 1, success=None, curve=[2.0], status="running")
+    make_run(root, "door", "Door", "flat", 0, success=None, status="failed",
+             error="RuntimeError: CUDA out of memory")  # fmt: skip
+    make_run(root, "door", "Door", "flat", 1, success=None, status="running", pid=os.getpid())
+    return root
+
+
+def test_levenshtein_and_f_comp_by_hand() -> None:
+    assert levenshtein("kitten", "sitting") == 3
+    assert levenshtein([], ["a", "b"]) == 2
+    assert f_comp([["reach", "grasp", "reach"]] * 4) == 1.0  # identical
+    assert f_comp([["reach", "grasp"], ["push", "release"]]) == 0.0  # disjoint
+    # each atomic call is its own token: two all-atomic sketches share nothing
+    assert f_comp([["atomic", "atomic"], ["atomic", "atomic"]]) == 0.0
+    assert tokens(["a", "atomic", "atomic"], 7) == ["a", (7, 1), (7, 2)]
+    assert f_comp([["reach", "atomic"]] * 3) == pytest.approx(0.5)
+    # K1=ab, K2=abc, K3=c: pairs 1-1/3, 1-2/2, 1-2/3 -> mean 1/3
+    assert f_comp([["a", "b"], ["a", "b", "c"], ["c"]]) == pytest.approx(1 / 3)
+    assert f_comp([["reach"]]) is None and f_comp([]) is None
+    assert show(["grasp", "atomic", "atomic", "atomic", "reach"]) == "grasp → atomic×3 → reach"
+
+
+def test_numbers_on_known_runs(runs: Path) -> None:
+    loaded, warnings = load_runs(runs)
+    assert not warnings and len(loaded) == 11
+    rep = build_report(loaded, runs, warnings)
+    assert rep.tasks == ["Lift", "Door"] and rep.methods == ["atomic", "flat", "maple"]
+
+    cell = rep.success[("Lift", "maple")]
+    assert cell.mean == pytest.approx(90.0) and cell.n == 3 and cell.seeds == [0, 1, 2]
+    assert cell.std == pytest.approx(math.sqrt(200 / 3))
+    assert rep.success[("Lift", "atomic")].mean == pytest.approx(40.0)
+    assert rep.success[("Lift", "atomic")].std == pytest.approx(10.0)
+    assert rep.success[("Door", "maple")].mean == pytest.approx(70.0)
+    door_atomic = rep.success[("Door", "atomic")]
+    assert door_atomic.n == 1 and door_atomic.mean == 0.0  # seed 1 has no final.json
+    assert ("Door", "flat") not in rep.success
+    assert rep.average["maple"] == (pytest.approx(80.0), 2)
+    assert rep.average["atomic"] == (pytest.approx(20.0), 2)
+
+    c = rep.curves["Lift"]["maple"]
+    assert c.mean == pytest.approx([11.0, 21.0, 31.0])
+    assert c.std == pytest.approx([math.sqrt(2 / 3)] * 3)
+    assert c.steps == pytest.approx([1001.0, 2001.0, 3001.0]) and c.n == [3, 3, 3]
+    assert rep.curves["Door"]["atomic"].n == [2] and rep.curves["Door"]["atomic"].mean == [1.5]
+
+    # per seed: 1.0 (identical), 0.0 (disjoint), 0.5 (grasp + unique atomic)
+    fc = rep.fcomp[("Lift", "maple")]
+    assert fc.values == pytest.approx([1.0, 0.0, 0.5]) and fc.mean == pytest.approx(0.5)
+    assert fc.std == pytest.approx(math.sqrt(1 / 6))
+    sk = rep.sketches[("Lift", "maple")]
+    assert sk.top[0] == (["grasp", "reach", "release"], 2)
+    assert sk.top[1] == (["grasp", "atomic"], 2)
+    assert sk.solved == 6 and sk.episodes == 7
+
+    health = "\n".join(rep.health)
+    assert "door/atomic/seed_1: killed" in health
+    assert "door/flat/seed_0: failed: RuntimeError: CUDA out of memory" in health
+    assert "door/flat/seed_1: still running" in health
+    assert "Lift/atomic: no run folder for seed(s) 2" in health
+    assert not any(h.startswith("Door/") for h in rep.health)  # their folders say why
+
+
+def test_sweep_manifest_missing_seeds(runs: Path) -> None:
+    grid = [
+        {"name": "lift", "baseline": "maple", "seed": s, "state": "done",
+         "run_dir": f"lift/maple/seed_{s}"}
+        for s in range(3)
+    ] + [
+        {"name": "lift", "baseline": "maple", "seed": 3, "state": "pending", "run_dir": "x"},
+        {"name": "door", "baseline": "flat", "seed": 0, "state": "failed", "error": "exit 1"},
+        {"name": "door", "baseline": "maple", "seed": 1, "state": "done"},
+    ]  # fmt: skip
+    (runs / "sweep.json").write_text(json.dumps({"grid": grid}))
+    loaded, warnings = load_runs(runs)
+    health = build_report(loaded, runs, warnings).health
+    missing = [h for h in health if h.startswith("missing")]
+    assert missing == [
+        "missing: lift/maple seed 3 (pending)",
+        "missing: door/flat seed 0 (failed: exit 1)",
+    ]
+
+
+def test_damaged_inputs_give_warnings_not_tracebacks(tmp_path: Path) -> None:
+    root = tmp_path / "runs"
+    d = make_run(root, "lift", "Lift", "maple", 0, success=0.5, curve=[1.0, 2.0])
+    with open(d / "metrics.jsonl", "a") as f:
+        f.write('{"epoch": 2, "atomic_st')  # cut off by a kill
+    log = EpisodeLogger(d / "episodes")
+    for epoch in range(2):
+        log.open_segment(epoch)
+        info = {"primitive": "reach", "atomic_steps": 3, "eef": [[0.0] * 7] * 3}
+        log.log_call(episode=0, call=0, mode="eval", info=info, params=[0.0], reward=0.0,
+                     sim_time=epoch + 1.0)  # fmt: skip
+        log.log_episode(episode=0, mode="eval", summary={"success": True}, sim_time=epoch + 1.0)
+    log.close()
+    seg = d / "episodes" / "segment_00000.mcap"
+    seg.write_bytes(seg.read_bytes()[:-100])  # a closed segment of a done run, cut
+    bad = make_run(root, "door", "Door", "maple", 0, success=None)
+    (bad / "run.json").write_text("{not json")
+    loaded, warnings = load_runs(root)
+    rep = build_report(loaded, root, warnings)
+    health = "\n".join(rep.health)
+    assert "metrics.jsonl line 3 is not JSON" in health
+    assert "log damaged: segment_00000.mcap" in health
+    assert "door/maple/seed_0: run.json unreadable" in health
+    assert rep.curves["Lift"]["maple"].mean == [1.0, 2.0]
+
+
+@pytest.fixture(scope="module")
+def cli() -> typer.Typer:
+    app = typer.Typer()
+    report_cli.register(app)
+    return app
+
+
+def test_every_output_format(runs: Path, tmp_path: Path, cli: typer.Typer) -> None:
+    out = tmp_path / "out"
+    r = CliRunner().invoke(cli, ["report", str(runs), "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    assert "90.0 ± 8.2 (3)" in r.stdout and "Final task success rate" in r.stdout
+    assert "killed" in r.stdout and "grasp → reach → release" in r.stdout
+
+    pngs = sorted(p.name for p in out.glob("*.png"))
+    assert pngs == ["curves_Door.png", "curves_Lift.png"]
+    for p in out.glob("*.png"):
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 5000
+    md = (out / "report.md").read_text()
+    assert "| Method | Lift | Door | Average |" in md
+    assert "| MAPLE | 90.0 ± 8.2 (3) | 70.0 ± 10.0 (2) | 80.0 |" in md
+    assert "| Flat | – | – | – |" in md
+    assert "| MAPLE | 0.50 ± 0.41 (3) | 1.00 ± 0.00 (2) |" in md
+    assert "![curves_Lift](curves_Lift.png)" in md
+
+    r = CliRunner().invoke(cli, ["report", str(runs), "--format", "json", "--no-files"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    cells = {(c["task"], c["method"]): c for c in doc["success"]}
+    assert cells[("Lift", "maple")]["n"] == 3 and cells[("Lift", "maple")]["mean"] == 90.0
+    assert doc["curves"]["Lift"]["maple"]["mean"] == [11.0, 21.0, 31.0]
+    assert any("killed" in h for h in doc["health"])
+
+    r = CliRunner().invoke(cli, ["report", str(runs), "-f", "csv", "--no-files"])
+    rows = list(csv.DictReader(io.StringIO(r.stdout)))
+    lift = next(x for x in rows if x["task"] == "Lift" and x["method"] == "MAPLE"
+                and x["metric"] == "success_rate_pct")  # fmt: skip
+    assert float(lift["mean"]) == 90.0 and lift["n_seeds"] == "3" and lift["seeds"] == "0 1 2"
+    assert any(x["metric"] == "f_comp" for x in rows)
+
+    r = CliRunner().invoke(cli, ["report", str(runs), "-f", "markdown", "--no-files"])
+    assert r.exit_code == 0 and r.stdout.startswith("# MAPLE results")
+
+
+def test_bad_input_exit_2(tmp_path: Path, cli: typer.Typer) -> None:
+    r = CliRunner().invoke(cli, ["report", str(tmp_path / "nope")])
+    assert r.exit_code == 2 and "no such folder" in r.stderr and "Traceback" not in r.output
+    r = CliRunner().invoke(cli, ["report", str(tmp_path)])
+    assert r.exit_code == 2 and "no run folders" in r.stderr
+    r = CliRunner().invoke(cli, ["report", str(tmp_path), "--format", "html"])
+    assert r.exit_code == 2 and "--format 'html'" in r.stderr
+
+
+def test_maple_entry_point(runs: Path, tmp_path: Path) -> None:
+    """The installed command path: `python -m maple_cli report`."""
+    p = subprocess.run(
+        [sys.executable, "-m", "maple_cli", "report", str(runs), "-f", "markdown",
+         "--out", str(tmp_path / "o")],
+        capture_output=True, text=True, cwd=ROOT, timeout=60,
+    )  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    assert "| Atomic | 40.0 ± 10.0 (2) | 0.0 ± 0.0 (1) | 20.0 |" in p.stdout
+    assert (tmp_path / "o" / "report.md").exists()
