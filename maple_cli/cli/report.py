@@ -7,6 +7,7 @@ import os
 from pathlib import Path
 
 import typer
+from rich import box
 from rich.table import Table
 
 from maple_cli.cli.common import RUNTIME_ERROR, emit_json, fail, stderr, stdout
@@ -94,11 +95,15 @@ def episodes(
     if as_json:
         emit_json({"run": str(run), "episodes": rows, "warnings": got.warnings})
         return
-    t = Table(title=f"{run}: {len(rows)} of {len(got.episodes)} logged episodes")
-    for h, j in [("epoch", "right"), ("mode", "left"), ("ep", "right"), ("calls", "right"),
-                 ("steps", "right"), ("return", "right"), ("task reward", "right"),
-                 ("success", "left"), ("sketch", "left")]:  # fmt: skip
-        t.add_column(h, justify=j, overflow="fold")
+    t = Table(
+        title=f"{len(rows)} of {len(got.episodes)} logged episodes",
+        caption=str(run),
+        box=box.SIMPLE_HEAD,
+        pad_edge=False,
+    )
+    for h in ("epoch", "mode", "ep", "calls", "steps", "return", "task r", "ok"):
+        t.add_column(h, justify="left" if h in ("mode", "ok") else "right", no_wrap=True)
+    t.add_column("sketch", ratio=1)
 
     def num(x: object) -> str:
         return f"{x:.2f}" if isinstance(x, int | float) and not isinstance(x, bool) else "-"
