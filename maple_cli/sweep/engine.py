@@ -57,12 +57,12 @@ def plan(grid: Grid, runs_dir: Path, resume: bool) -> list[Step]:
         elif status in ("killed", "failed") and resume:
             steps.append(Step(item, "resume", f"{status} earlier; resuming from its checkpoint"))
         elif status == "killed":
+            gone = f"pid {pid} is gone" if pid else "it left no run.json"
             steps.append(
                 Step(
                     item,
                     "block",
-                    f"killed earlier (pid {pid} is gone); pass "
-                    f"--resume to continue it from its checkpoint",
+                    f"killed earlier ({gone}); pass --resume to continue it from its checkpoint",
                 )
             )
         elif status == "failed":

@@ -76,14 +76,19 @@ def pid_alive(pid: Any) -> bool:
         return False
     except PermissionError:
         return True
-    return True
+    try:  # a zombie (a killed child not reaped yet) is not running
+        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
+    except (OSError, IndexError):
+        return True
 
 
 def run_status(run_dir: Path) -> tuple[str, dict[str, Any] | None]:
-    """absent | done | failed | running (its process alive) | killed (status running, pid dead)."""
+    """absent | done | failed | running (its process alive) | killed (status running, pid
+    dead); a folder with files but no run.json counts as killed (it died at start)."""
     doc = read_run_json(run_dir)
     if doc is None:
-        return "absent", None
+        partial = run_dir.is_dir() and any(run_dir.iterdir())
+        return ("killed" if partial else "absent"), None
     status = doc.get("status")
     if status == "running":
         return ("running" if pid_alive(doc.get("pid")) else "killed"), doc
