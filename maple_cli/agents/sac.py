@@ -106,7 +106,7 @@ class Agent:
         actor_params = list(self.heads.parameters())
         if self.task is not None:
             actor_params += list(self.task.parameters())
-        kw = {"lr": spec.lr}
+        kw = {"lr": spec.lr, "fused": True}
         self.critic_opt = torch.optim.Adam(self.critic.parameters(), **kw)
         self.actor_opt = torch.optim.Adam(actor_params, **kw)
         self.alpha_opt = torch.optim.Adam([self.log_alpha_task, self.log_alpha_param], **kw)

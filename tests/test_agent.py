@@ -1,0 +1,207 @@
+"""The agent end to end on the toy PAMDP: learning, variants, determinism, checkpoints."""
+
+from __future__ import annotations
+
+import io
+import math
+
+import numpy as np
+import pytest
+import torch
+from toy_pamdp import ToyPAMDP
+
+from maple_cli.agents import Agent, ReplayBuffer, entropy_targets, make_agent
+from maple_cli.spec.schema import AgentSpec, ExperimentSpec
+
+CPU = torch.device("cpu")
+
+
+def _spec(method: str = "maple", **kw) -> AgentSpec:
+    base = {
+        "method": method, "hidden_sizes": [64, 64], "lr": 1e-3, "batch_size": 128, "tau": 0.01,
+        "reward_scale": 5.0, "max_calls": 8, "high_entropy": {"epochs": 0},
+    }  # fmt: skip
+    return AgentSpec(**{**base, **kw})
+
+
+def _episode(agent: Agent, env: ToyPAMDP, deterministic: bool, buf: ReplayBuffer | None) -> float:
+    obs, call, ret, done = env.reset(), 0, 0.0, False
+    while not done:
+        a, x = agent.act(obs, call, deterministic)
+        assert x.dtype == np.float32 and x.shape == (env.max_param_dim,)
+        assert np.all(np.abs(x) <= 1.0)
+        next_obs, r, done, info = env.step(a, x)
+        if buf is not None and not info["discard"]:
+            buf.add(obs, call, a, x, r, next_obs, call + 1, done)
+        obs, call, ret = next_obs, call + 1, ret + r
+    return ret
+
+
+def _train(agent: Agent, env, rounds: int, seed: int = 0, goal: float | None = None) -> int:
+    """Algorithm 1 in miniature: warm-up, then rounds of (explore, update); with `goal`,
+    stop at the first round whose deterministic evaluation beats it. Returns the rounds run."""
+    buf = ReplayBuffer(20_000, env.obs_dim, env.max_param_dim, agent.spec.max_calls)
+    rng = np.random.default_rng(seed)
+    for _ in range(200):
+        _episode(agent, env, False, buf)
+    for r in range(rounds):
+        for _ in range(20):
+            _episode(agent, env, False, buf)
+        for _ in range(50):
+            stats = agent.update(buf.sample(agent.spec.batch_size, rng), r)
+            assert all(math.isfinite(v) for v in stats.values())
+        if goal is not None and r % 2 == 1 and _eval(agent, env) > goal:
+            return r + 1
+    return rounds
+
+
+def _eval(agent: Agent, env, episodes: int = 100) -> float:
+    return float(np.mean([_episode(agent, env, True, None) for _ in range(episodes)]))
+
+
+def test_maple_reaches_the_optimum_on_the_toy_pamdp() -> None:
+    torch.set_num_threads(1)
+    env = ToyPAMDP(seed=0)
+    agent = make_agent(env.obs_dim, env.param_dims, _spec(), device=CPU, seed=0)
+    assert _eval(agent, env, 50) < 0.2  # an untrained agent does not hit
+    rounds = _train(agent, env, rounds=30, goal=0.9)
+    assert rounds < 30 and _eval(agent, env) > 0.9  # optimum 1.0: `hit` at once, x = target
+
+
+@pytest.mark.parametrize("method", ["flat", "open_loop"])
+def test_baseline_variants_train(method: str) -> None:
+    torch.set_num_threads(1)
+    env = ToyPAMDP(seed=1)
+    agent = make_agent(env.obs_dim, env.param_dims, _spec(method), device=CPU, seed=0)
+    assert agent.heads.n == (1 if method == "flat" else 2)
+    before = [p.detach().clone() for p in agent.heads.parameters()]
+    _train(agent, env, rounds=2)
+    assert any(not torch.equal(a, b) for a, b in zip(before, agent.heads.parameters(), strict=True))
+
+
+def test_open_loop_task_policy_ignores_the_observation() -> None:
+    env = ToyPAMDP()
+    agent = make_agent(env.obs_dim, env.param_dims, _spec("open_loop"), device=CPU, seed=0)
+    with torch.no_grad():
+        for p in agent.task.parameters():
+            p.normal_()
+    obs = torch.randn(5, env.obs_dim)
+    same_call = agent._task_logp(obs, torch.full((5,), 2))
+    assert torch.allclose(same_call, same_call[:1].expand(5, -1))
+    other_call = agent._task_logp(obs, torch.full((5,), 3))
+    assert not torch.allclose(same_call, other_call)
+
+
+class OnlyHit(ToyPAMDP):
+    """The toy task with a one-primitive library: the k == 1 (atomic baseline) path."""
+
+    names = ["hit"]
+    param_dims = [2]
+
+
+def test_single_primitive_is_plain_sac() -> None:
+    torch.set_num_threads(1)
+    env = OnlyHit(seed=2)
+    agent = make_agent(env.obs_dim, env.param_dims, _spec(), device=CPU, seed=0)
+    assert agent.task is None
+    assert _train(agent, env, rounds=16, goal=0.8) < 16
+    stats = agent.update(_one_batch(env), 0)
+    assert stats["alpha_task"] == 0.0 and stats["entropy_task"] == 0.0
+    assert stats["target_entropy_task"] == 0.0
+
+
+def _one_batch(env) -> dict[str, torch.Tensor]:
+    n = 16
+    return {
+        "obs": torch.randn(n, env.obs_dim), "next_obs": torch.randn(n, env.obs_dim),
+        "call_index": torch.zeros(n, dtype=torch.long),
+        "next_call_index": torch.ones(n, dtype=torch.long),
+        "action": torch.zeros(n, dtype=torch.long), "params": torch.rand(n, env.max_param_dim),
+        "reward": torch.randn(n), "done": torch.zeros(n),
+    }  # fmt: skip
+
+
+def _params(agent: Agent) -> list[torch.Tensor]:
+    nets = [agent.task, agent.heads, agent.critic, agent.target]
+    out = [p.detach().clone() for net in nets if net is not None for p in net.parameters()]
+    return [*out, agent.log_alpha_task.detach().clone(), agent.log_alpha_param.detach().clone()]
+
+
+def _updates(agent: Agent, n: int, seed: int = 0) -> list[dict[str, float]]:
+    env = ToyPAMDP(seed=seed)
+    buf = ReplayBuffer(1000, env.obs_dim, env.max_param_dim, agent.spec.max_calls)
+    for _ in range(100):
+        _episode(agent, env, False, buf)
+    rng = np.random.default_rng(seed)
+    return [agent.update(buf.sample(64, rng), i) for i in range(n)]
+
+
+def test_same_seed_same_parameters() -> None:
+    env = ToyPAMDP()
+    a, b, c = (
+        make_agent(env.obs_dim, env.param_dims, _spec(), device=CPU, seed=s) for s in (4, 4, 5)
+    )
+    sa, sb, sc = _updates(a, 20), _updates(b, 20), _updates(c, 20)
+    assert sa == sb
+    assert all(torch.equal(x, y) for x, y in zip(_params(a), _params(b), strict=True))
+    assert sa != sc
+
+
+def test_targets_start_as_copies_and_follow_by_polyak() -> None:
+    env = ToyPAMDP()
+    spec = _spec(tau=0.25)
+    agent = make_agent(env.obs_dim, env.param_dims, spec, device=CPU, seed=0)
+    for p, t in zip(agent.critic.parameters(), agent.target.parameters(), strict=True):
+        assert torch.equal(p, t) and not t.requires_grad
+    old_t = [t.detach().clone() for t in agent.target.parameters()]
+    agent.update(_one_batch(env), 0)
+    for p, t, o in zip(agent.critic.parameters(), agent.target.parameters(), old_t, strict=True):
+        torch.testing.assert_close(t, 0.75 * o + 0.25 * p.detach())
+
+
+def test_state_dict_round_trip_resumes_identically() -> None:
+    env = ToyPAMDP()
+    a = make_agent(env.obs_dim, env.param_dims, _spec(), device=CPU, seed=1)
+    _updates(a, 5)
+    blob = io.BytesIO()
+    torch.save(a.state_dict(), blob)
+    blob.seek(0)
+    b = make_agent(env.obs_dim, env.param_dims, _spec(), device=CPU, seed=99)
+    b.load_state_dict(torch.load(blob, weights_only=False))
+    assert all(torch.equal(x, y) for x, y in zip(_params(a), _params(b), strict=True))
+    assert _updates(a, 5, seed=7) == _updates(b, 5, seed=7)  # optimisers and generators too
+    assert all(torch.equal(x, y) for x, y in zip(_params(a), _params(b), strict=True))
+    other = make_agent(env.obs_dim, [1, 2, 3], _spec(), device=CPU, seed=1)
+    with pytest.raises(ValueError, match="checkpoint is for"):
+        other.load_state_dict(a.state_dict())
+
+
+def test_deterministic_action_is_argmax_and_tanh_mean() -> None:
+    env = ToyPAMDP()
+    agent = make_agent(env.obs_dim, env.param_dims, _spec(), device=CPU, seed=0)
+    with torch.no_grad():
+        for p in [*agent.task.parameters(), *agent.heads.parameters()]:
+            p.normal_(0.0, 0.2)
+    obs = env.reset(seed=3)
+    a, x = agent.act(obs, 0, deterministic=True)
+    o = torch.as_tensor(obs).reshape(1, -1)
+    assert a == int(agent._task_logp(o, torch.zeros(1, dtype=torch.long)).argmax())
+    mean = agent.heads(o)[a, 0, : agent.d]
+    np.testing.assert_allclose(x, torch.tanh(mean).detach().numpy(), rtol=1e-6)
+    draws = {agent.act(obs, 0, deterministic=False)[1].tobytes() for _ in range(5)}
+    assert len(draws) == 5
+
+
+def test_entropy_schedule_matches_the_spec_rule() -> None:
+    spec = ExperimentSpec(
+        name="t", task={"env": "Lift"}, library={"names": ["a", "b", "c", "d", "e"]},
+        agent={"high_entropy": {"epochs": 3, "param_target": 0.0}},
+    )  # fmt: skip
+    for epoch in (0, 2, 3, 10):
+        t, p = entropy_targets(spec.agent, 5, 8, epoch)
+        assert t == pytest.approx(spec.task_entropy_target(5, epoch))
+        assert p == (0.0 if epoch < 3 else -8.0)
+    assert entropy_targets(spec.agent, 1, 8, 10) == (0.0, -8.0)
+    given = spec.agent.model_copy(update={"param_entropy_target": -3.5})
+    assert entropy_targets(given, 5, 8, 10)[1] == -3.5
+    assert entropy_targets(spec.agent, 5, 8, 10)[0] == pytest.approx(0.5 * math.log(5))

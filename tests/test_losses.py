@@ -1,0 +1,214 @@
+"""The agent's losses against an independent numpy computation of the formulas.
+
+The numpy side evaluates every network naively (concatenated critic input, each head on its
+own, float64) from the agent's weights and the same noise, so it shares no code path with
+the batched implementation it checks.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from maple_cli.agents import make_agent
+from maple_cli.spec.schema import AgentSpec
+
+OBS, B = 3, 6
+
+
+def _mlp(ws: list[np.ndarray], bs: list[np.ndarray], x: np.ndarray) -> np.ndarray:
+    for i, (w, b) in enumerate(zip(ws, bs, strict=True)):
+        x = x @ w + b
+        if i < len(ws) - 1:
+            x = np.maximum(x, 0.0)
+    return x
+
+
+def _net(stacked, j: int) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    ws = [w[j].detach().double().numpy() for w in stacked.weights]
+    bs = [b[j, 0].detach().double().numpy() for b in stacked.biases]
+    return ws, bs
+
+
+def _critic(agent, e: int, obs, onehot, x) -> np.ndarray:
+    c = agent.critic
+    ws, bs = _net(c.rest, e)
+    ws = [c.w1[e].detach().double().numpy(), *ws]
+    bs = [c.b1[e, 0].detach().double().numpy(), *bs]
+    return _mlp(ws, bs, np.concatenate([obs, onehot, x], axis=1))[:, 0]
+
+
+def _target(agent, e: int, obs, onehot, x) -> np.ndarray:
+    c = agent.target
+    ws, bs = _net(c.rest, e)
+    ws = [c.w1[e].detach().double().numpy(), *ws]
+    bs = [c.b1[e, 0].detach().double().numpy(), *bs]
+    return _mlp(ws, bs, np.concatenate([obs, onehot, x], axis=1))[:, 0]
+
+
+def _log_softmax(z: np.ndarray) -> np.ndarray:
+    z = z - z.max(axis=1, keepdims=True)
+    return z - np.log(np.exp(z).sum(axis=1, keepdims=True))
+
+
+def _tanh_gauss(out: np.ndarray, eps: np.ndarray, d: int, bounds) -> tuple[np.ndarray, np.ndarray]:
+    mean, log_std = out[:, :d], np.clip(out[:, d:], *bounds)
+    std = np.exp(log_std)
+    u = mean + std * eps
+    normal = -0.5 * ((u - mean) / std) ** 2 - np.log(std) - 0.5 * math.log(2 * math.pi)
+    logp = normal.sum(1) - np.log(1.0 - np.tanh(u) ** 2).sum(1)
+    return np.tanh(u), logp
+
+
+def numpy_losses(agent, batch: dict, noise: dict, epoch: int) -> dict[str, float]:
+    """MAPLE's losses, written out from the formulas (reference notes section 6)."""
+    s, k, d = agent.spec, agent.k, agent.d
+    nb = {
+        key: v.double().numpy() if v.is_floating_point() else v.numpy() for key, v in batch.items()
+    }
+    nz = {key: v.double().numpy() for key, v in noise.items()}
+    obs, next_obs = nb["obs"], nb["next_obs"]
+    alpha_t = math.exp(agent.log_alpha_task.item())
+    alpha_p = math.exp(agent.log_alpha_param.item())
+    high = epoch < s.high_entropy.epochs
+    tgt_t = (s.high_entropy.task_factor if high else s.task_entropy_factor) * math.log(k)
+    tgt_t = tgt_t if k > 1 else 0.0
+    tgt_p = s.high_entropy.param_target if high else -float(d)
+
+    def task_logp(o, call):
+        if k == 1:
+            return np.zeros((o.shape[0], 1))
+        inp = np.eye(s.max_calls)[call] if s.method == "open_loop" else o
+        logits = _mlp(*_net(agent.task, 0), inp)
+        return _log_softmax(np.clip(logits, -s.logits_clamp, s.logits_clamp))
+
+    def head(j):
+        return 0 if s.method == "flat" else j
+
+    # critic target: one a' ~ pi_t(.|s') by inverse CDF of next_u, x' from head a'
+    nlp = task_logp(next_obs, nb["next_call_index"])
+    cdf = np.cumsum(np.exp(nlp), axis=1)
+    a2 = np.minimum((cdf < nz["next_u"][:, None]).sum(1), k - 1)
+    x2 = np.zeros((B, d))
+    lp2 = np.zeros(B)
+    for r in range(B):
+        out = _mlp(*_net(agent.heads, head(a2[r])), next_obs[r : r + 1])
+        xr, lpr = _tanh_gauss(out, nz["next_eps"][r : r + 1], d, s.log_std_bounds)
+        x2[r], lp2[r] = xr[0], lpr[0]
+    oh2 = np.eye(k)[a2]
+    q_next = np.minimum(_target(agent, 0, next_obs, oh2, x2), _target(agent, 1, next_obs, oh2, x2))
+    soft_v = q_next - alpha_t * nlp[np.arange(B), a2] - alpha_p * lp2
+    y = s.reward_scale * nb["reward"] + (1 - nb["done"]) * s.gamma * soft_v
+    oh = np.eye(k)[nb["action"]]
+    q1 = _critic(agent, 0, obs, oh, nb["params"])
+    q2 = _critic(agent, 1, obs, oh, nb["params"])
+
+    # policy: the exact expectation over primitives, x_j from head j
+    logp = task_logp(obs, nb["call_index"])
+    pi = np.exp(logp)
+    policy = np.zeros(B)
+    ent_p = np.zeros(B)
+    for j in range(k):
+        hj = head(j)
+        out = _mlp(*_net(agent.heads, hj), obs)
+        xj, lpj = _tanh_gauss(out, nz["eps"][hj], d, s.log_std_bounds)
+        ohj = np.eye(k)[np.full(B, j)]
+        qj = np.minimum(_critic(agent, 0, obs, ohj, xj), _critic(agent, 1, obs, ohj, xj))
+        policy += pi[:, j] * (alpha_p * lpj + alpha_t * logp[:, j] - qj)
+        ent_p += -pi[:, j] * lpj
+    ent_t = -(pi * logp).sum(1).mean()
+    return {
+        "q1_loss": float(((q1 - y) ** 2).mean()),
+        "q2_loss": float(((q2 - y) ** 2).mean()),
+        "policy_loss": float(policy.mean()),
+        "alpha_task_loss": -agent.log_alpha_task.item() * (tgt_t - ent_t) if k > 1 else 0.0,
+        "alpha_param_loss": -agent.log_alpha_param.item() * (tgt_p - ent_p.mean()),
+    }
+
+
+def _agent(method: str, param_dims: list[int], seed: int = 0):
+    spec = AgentSpec(
+        method=method, hidden_sizes=[5, 4], reward_scale=5.0, gamma=0.9, max_calls=4,
+        high_entropy={"epochs": 3, "task_factor": 0.9, "param_target": 0.5},
+    )  # fmt: skip
+    agent = make_agent(OBS, param_dims, spec, device=torch.device("cpu"), seed=seed)
+    g = torch.Generator().manual_seed(seed + 10)
+    with torch.no_grad():  # large weights, so that the softmax and the heads are far from flat
+        nets = [agent.heads, agent.critic, agent.target] + ([agent.task] if agent.task else [])
+        for net in nets:
+            for p in net.parameters():
+                p.copy_(torch.randn(p.shape, generator=g) * 0.7)
+        agent.log_alpha_task.fill_(math.log(0.3))
+        agent.log_alpha_param.fill_(math.log(0.7))
+    return agent
+
+
+def _batch(k: int, d: int, seed: int = 0) -> dict[str, torch.Tensor]:
+    g = torch.Generator().manual_seed(seed)
+    return {
+        "obs": torch.randn(B, OBS, generator=g),
+        "next_obs": torch.randn(B, OBS, generator=g),
+        "call_index": torch.randint(0, 6, (B,), generator=g),  # 6 > max_calls: clamped
+        "next_call_index": torch.randint(0, 4, (B,), generator=g),
+        "action": torch.randint(0, k, (B,), generator=g),
+        "params": torch.rand(B, d, generator=g) * 2 - 1,
+        "reward": torch.randn(B, generator=g),
+        "done": torch.tensor([0.0, 1.0, 0.0, 0.0, 1.0, 0.0]),
+    }
+
+
+@pytest.mark.parametrize(
+    ("method", "param_dims"),
+    [("maple", [1, 2, 2]), ("flat", [1, 2, 2]), ("open_loop", [2, 1, 2]), ("maple", [2])],
+)
+@pytest.mark.parametrize("epoch", [0, 5])
+def test_losses_match_numpy(method: str, param_dims: list[int], epoch: int) -> None:
+    agent = _agent(method, param_dims)
+    batch = _batch(agent.k, agent.d)
+    if method == "open_loop":  # numpy's one-hot needs indices inside max_calls
+        batch["call_index"] = batch["call_index"].clamp(max=3)
+    noise = agent.draw_noise(B)
+    got = {key: v.item() for key, v in agent.losses(batch, epoch, noise).items()}
+    want = numpy_losses(agent, batch, noise, epoch)
+    for key, value in want.items():
+        assert got[key] == pytest.approx(value, rel=1e-4, abs=1e-5), key
+    assert want["q1_loss"] != pytest.approx(want["q2_loss"])  # the twins differ
+
+
+def test_one_backward_gives_each_network_its_own_gradient() -> None:
+    """update() backpropagates the sum of the losses once; check that this equals each
+    loss's own gradient on its own parameters (and that L_pi leaves the critics alone)."""
+    agent = _agent("maple", [1, 2, 2])
+    batch, noise = _batch(agent.k, agent.d), agent.draw_noise(B)
+    critic = list(agent.critic.parameters())
+    actor = list(agent.heads.parameters()) + list(agent.task.parameters())
+    alphas = [agent.log_alpha_task, agent.log_alpha_param]
+    out = agent.losses(batch, 5, noise)
+    g_critic = torch.autograd.grad(out["q1_loss"] + out["q2_loss"], critic, retain_graph=True)
+    g_actor = torch.autograd.grad(out["policy_loss"], actor, retain_graph=True)
+    g_pol_critic = torch.autograd.grad(
+        out["policy_loss"], critic, retain_graph=True, allow_unused=True
+    )
+    g_alpha = torch.autograd.grad(out["alpha_task_loss"] + out["alpha_param_loss"], alphas)
+    assert all(g is None for g in g_pol_critic)
+
+    out = agent.losses(batch, 5, noise)
+    total = sum(out[n] for n in ["q1_loss", "q2_loss", "policy_loss"])
+    (total + out["alpha_task_loss"] + out["alpha_param_loss"]).backward()
+    for params, grads in [(critic, g_critic), (actor, g_actor), (alphas, g_alpha)]:
+        for p, g in zip(params, grads, strict=True):
+            torch.testing.assert_close(p.grad, g)
+    assert any(g.abs().sum() > 0 for g in g_actor[: len(list(agent.heads.parameters()))])
+
+
+def test_critic_all_primitives_equals_one_hot_input() -> None:
+    agent = _agent("maple", [1, 2, 2])
+    obs = torch.randn(B, OBS)
+    x = torch.rand(agent.k, B, agent.d) * 2 - 1
+    q_all = agent.critic.all_primitives(obs, x)
+    for j in range(agent.k):
+        q_j = agent.critic(obs, torch.full((B,), j), x[j])
+        torch.testing.assert_close(q_all[:, j], q_j)
