@@ -11,7 +11,10 @@ has no constructor argument for a reference setting, the subclass sets it:
 - Wipe: 150 markers (robosuite: 100), table top at z 0.8 centred at x = 0.05 (robosuite:
   z 0.9 at x = 0.15) so that the reference's Wipe bounds cover the marked area, and no early
   termination (the PAMDP keeps its own budget and never ends an episode on success).
-- Door, PickPlaceCan: robosuite's own layout.
+- PickPlaceCan: both bins moved from robosuite's x = 0.1 to x = 0.0 (bin1 (0, -0.25, 0.8),
+  bin2 (0, 0.28, 0.8)), centred on the reference's bounds x in [-0.15, 0.15], so that the
+  can's spawn area and its target quadrant lie inside them.
+- Door: robosuite's own layout.
 Subclassing a robosuite environment registers it under the class name, so robosuite.make
 can build it.
 """
@@ -166,6 +169,11 @@ class MaplePickPlaceCan(MapleTask, PickPlaceCan):
 
     point_names = ("can", "bin2", "can_target")
     yaw_names = ("can",)
+
+    def __init__(self, **kwargs) -> None:
+        kwargs.setdefault("bin1_pos", (0.0, -0.25, 0.8))
+        kwargs.setdefault("bin2_pos", (0.0, 0.28, 0.8))
+        super().__init__(**kwargs)
 
     def maple_points(self) -> dict[str, np.ndarray]:
         can = self.obj_body_id["Can"]
