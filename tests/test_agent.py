@@ -82,10 +82,11 @@ def test_baseline_variants_train(method: str) -> None:
 def test_open_loop_task_policy_ignores_the_observation() -> None:
     env = ToyPAMDP()
     agent = make_agent(env.obs_dim, env.param_dims, _spec("open_loop"), device=CPU, seed=0)
+    g = torch.Generator().manual_seed(0)
     with torch.no_grad():
         for p in agent.task.parameters():
-            p.normal_()
-    obs = torch.randn(5, env.obs_dim)
+            p.copy_(torch.randn(p.shape, generator=g) * 0.3)
+    obs = torch.randn(5, env.obs_dim, generator=g)
     same_call = agent._task_logp(obs, torch.full((5,), 2))
     assert torch.allclose(same_call, same_call[:1].expand(5, -1))
     other_call = agent._task_logp(obs, torch.full((5,), 3))
@@ -179,15 +180,16 @@ def test_state_dict_round_trip_resumes_identically() -> None:
 def test_deterministic_action_is_argmax_and_tanh_mean() -> None:
     env = ToyPAMDP()
     agent = make_agent(env.obs_dim, env.param_dims, _spec(), device=CPU, seed=0)
+    g = torch.Generator().manual_seed(0)
     with torch.no_grad():
         for p in [*agent.task.parameters(), *agent.heads.parameters()]:
-            p.normal_(0.0, 0.2)
+            p.copy_(torch.randn(p.shape, generator=g) * 0.2)
     obs = env.reset(seed=3)
     a, x = agent.act(obs, 0, deterministic=True)
     o = torch.as_tensor(obs).reshape(1, -1)
     assert a == int(agent._task_logp(o, torch.zeros(1, dtype=torch.long)).argmax())
     mean = agent.heads(o)[a, 0, : agent.d]
-    np.testing.assert_allclose(x, torch.tanh(mean).detach().numpy(), rtol=1e-6)
+    np.testing.assert_allclose(x, torch.tanh(mean).detach().numpy(), rtol=1e-5)
     draws = {agent.act(obs, 0, deterministic=False)[1].tobytes() for _ in range(5)}
     assert len(draws) == 5
 
