@@ -48,7 +48,7 @@ def test_lists_episodes(tmp_path: Path, cli: typer.Typer) -> None:
     r = CliRunner().invoke(cli, ["episodes", str(run)])
     assert r.exit_code == 0, r.output
     assert "9 of 9 logged episodes" in r.stdout
-    assert "atomic×3" in r.stdout and "reach → reach" in r.stdout
+    assert "atomic×3" in r.stdout and "reach×2" in r.stdout
 
     r = CliRunner().invoke(cli, ["episodes", str(run), "--eval", "--json"])
     doc = json.loads(r.stdout)

@@ -182,3 +182,17 @@ def test_time_never_goes_back_and_segment_reopen(tmp_path: Path) -> None:
     other.log_metrics({"epoch": 4}, sim_time=0.0)
     other.close()
     assert [m[4] for m in read_all(tmp_path / "segment_00004.mcap")] == [5_000_000_000]
+
+
+def test_params_truncated_to_the_primitive_dimension(tmp_path: Path) -> None:
+    """A primitive without parameters logs none; without params_world the vector is kept."""
+    log = EpisodeLogger(tmp_path)
+    log.open_segment(0)
+    padded = [0.5] * 7
+    log.log_call(episode=0, call=0, mode="eval", info={"primitive": "release", "params_world": {},
+                 "atomic_steps": 1}, params=padded, reward=0.0, sim_time=0.05)  # fmt: skip
+    log.log_call(episode=0, call=1, mode="eval", info={"primitive": "x", "atomic_steps": 1},
+                 params=padded, reward=0.0, sim_time=0.1)  # fmt: skip
+    log.close()
+    calls = [m[2] for m in read_all(tmp_path / "segment_00000.mcap") if m[0] == "/eval/call"]
+    assert [c["params"] for c in calls] == [[], padded]

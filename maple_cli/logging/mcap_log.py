@@ -186,8 +186,8 @@ class EpisodeLogger:
         prev_ns = self._last_ns
         t_end = self._ns(sim_time)
         n = int(info.get("atomic_steps", 0))
-        world = info.get("params_world") or {}
-        dim = sum(len(v) for v in world.values()) if world else len(params)
+        world = info.get("params_world")
+        dim = sum(len(v) for v in world.values()) if world is not None else len(params)
         params = np.asarray(params, dtype=float).ravel()[:dim].tolist()
         name = str(info.get("primitive", "?"))
 

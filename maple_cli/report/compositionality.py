@@ -47,10 +47,10 @@ def f_comp(sketches: Sequence[Sequence[str]], atomic: Collection[str] = ATOMIC) 
     return 2.0 * total / (n * (n - 1))
 
 
-def show(sketch: Sequence[str], arrow: str = " → ", atomic: Collection[str] = ATOMIC) -> str:
-    """A sketch for people: runs of atomic calls folded into `atomic×n`."""
+def show(sketch: Sequence[str], arrow: str = " → ") -> str:
+    """A sketch for people: runs of one primitive folded, as in `atomic×12`."""
     parts = []
     for name, run in groupby(sketch):
         k = len(list(run))
-        parts.append(f"{name}×{k}" if k > 1 and name in atomic else arrow.join([name] * k))
+        parts.append(f"{name}×{k}" if k > 1 else name)
     return arrow.join(parts) if parts else "(empty)"

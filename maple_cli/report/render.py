@@ -76,23 +76,28 @@ FCOMP_NOTE = (
 
 def print_table(rep: Report, figures: list[Path], console: Console) -> None:
     """The report on the terminal."""
-    t = Table(title="Final task success rate (%)", caption=SUCCESS_NOTE, caption_justify="left")
+    t = Table(title="Final task success rate (%)", title_justify="left")
     for h in ["Method", *rep.tasks, "Average"]:
         t.add_column(h, justify="left" if h == "Method" else "right")
     for row in success_rows(rep):
         t.add_row(*row)
     console.print(t)
+    console.print(SUCCESS_NOTE, style="dim")
     rows = fcomp_rows(rep)
     if rows:
-        t = Table(title="Compositionality f_comp", caption=FCOMP_NOTE, caption_justify="left")
+        t = Table(title="Compositionality f_comp", title_justify="left")
         for h in ["Method", *rep.tasks]:
             t.add_column(h, justify="left" if h == "Method" else "right")
         for row in rows:
             t.add_row(*row)
         console.print(t)
+        console.print(FCOMP_NOTE, style="dim")
     rows_s = sketch_lines(rep)
     if rows_s:
-        t = Table(title="Most frequent task sketches (solved final-evaluation episodes)")
+        t = Table(
+            title="Most frequent task sketches (solved final-evaluation episodes)",
+            title_justify="left",
+        )
         for h in ("Task", "Method", "Sketch", "Share"):
             t.add_column(h, overflow="fold")
         for row in rows_s:
