@@ -58,6 +58,7 @@ HELPERS: dict[str, Any] = {
     "sin": math.sin,
     "cos": math.cos,
     "sqrt": math.sqrt,
+    "atan2": math.atan2,
     "abs": abs,
     "min": min,
     "max": max,
@@ -236,6 +237,14 @@ def load_plan(path: str | Path, env: PrimitiveEnv) -> Plan:
 def namespace_for(env: PrimitiveEnv) -> dict[str, Any]:
     ns = dict(HELPERS)
     ns["grip_yaw"] = _grip_yaw_factory(env.spec.workspace.yaw_range)
+    ctrl = env.ctrl
+
+    def toward(target: Any, grip: float = 0.0) -> np.ndarray:
+        """The atomic action that moves the end effector toward `target` (fine alignment
+        beyond a primitive's tolerance), gripper `grip`, yaw held."""
+        return ctrl.toward(np.asarray(target, dtype=float), None, grip)
+
+    ns["toward"] = toward
     return ns
 
 

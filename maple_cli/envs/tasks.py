@@ -7,7 +7,8 @@ has no constructor argument for a reference setting, the subclass sets it:
   exactly 0.02 (robosuite draws 0.020..0.022); spawn +-0.03 (as robosuite).
 - Stack: table offset (-0.075, 0, 0.8); cubes 0.02 / 0.025 and spawn +-0.08 (as robosuite).
 - NutAssemblyRound: pegs moved from robosuite's x = 0.23 to the reference's x = 0.05
-  (y = +-0.1, z = 0.85), inside the table-top workspace bounds.
+  (y = +-0.1), inside the table-top workspace bounds, and 5 cm lower (body z 0.80, top at
+  0.90 instead of 0.95) so that a nut held at the reach bounds' top (z 0.95) clears them.
 - Wipe: 150 markers (robosuite: 100), table top at z 0.8 centred at x = 0.05 (robosuite:
   z 0.9 at x = 0.15) so that the reference's Wipe bounds cover the marked area, and no early
   termination (the PAMDP keeps its own budget and never ends an episode on success).
@@ -194,13 +195,14 @@ class MapleNutAssemblyRound(MapleTask, NutAssemblyRound):
     point_names = ("round_nut", "round_nut_handle", "round_peg")
     yaw_names = ("round_nut",)
     peg_x = 0.05
+    peg_z = 0.80
 
     def _load_model(self) -> None:
         super()._load_model()
         for name in ("peg1", "peg2"):
             body = self.model.worldbody.find(f".//body[@name='{name}']")
             x, y, z = (float(v) for v in body.get("pos").split())
-            body.set("pos", f"{self.peg_x} {y} {z}")
+            body.set("pos", f"{self.peg_x} {y} {self.peg_z}")
 
     def _setup_references(self) -> None:
         super()._setup_references()

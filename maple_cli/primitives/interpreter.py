@@ -153,13 +153,17 @@ class ProgramRun:
             return None
         if ph.path == "direct":
             return ctrl.toward(st.target, st.yaw, grip)
-        # lift-hover-lower: up to the travel height, across at it, then down onto the goal
+        # lift-hover-lower: up to the travel height (turning to the yaw there), across at it,
+        # then down onto the goal; the descent starts only once the yaw is reached
         xy = math.hypot(err[0], err[1])
-        st.hovering = xy < (2.0 * ph.tol if st.hovering else ph.tol)
+        if st.hovering:
+            st.hovering = xy < 2.0 * ph.tol
+        else:
+            st.hovering = xy < ph.tol and yaw_ok
         height = max(self.lift_height, st.target[2])
         if st.hovering:
             goal = st.target
-        elif pos[2] >= height - ph.tol:
+        elif pos[2] >= height - ph.tol and yaw_ok:
             goal = np.array([st.target[0], st.target[1], height])
         else:
             goal = np.array([pos[0], pos[1], height])
