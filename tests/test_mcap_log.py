@@ -62,7 +62,7 @@ def write_run(folder: Path, epochs: int = 2, episodes: int = 2, atomic_poses: bo
                 log.log_episode(
                     episode=ep,
                     mode=mode,
-                    summary={"return": -1.5, "task_return": 1.0, "success": ep == 1},
+                    summary={"return": -1.5, "task_reward": 1.0, "success": ep == 1},
                     sim_time=steps * DT,
                 )
                 logged.append((epoch, mode, ep, sketch))

@@ -254,3 +254,33 @@ def test_maple_entry_point(runs: Path, tmp_path: Path) -> None:
     assert p.returncode == 0, p.stderr
     assert "| Atomic | 40.0 ± 10.0 (2) | 0.0 ± 0.0 (1) | 20.0 |" in p.stdout
     assert (tmp_path / "o" / "report.md").exists()
+
+
+def test_sketches_from_mcap_when_final_json_has_none(tmp_path: Path) -> None:
+    """Without sketches in final.json, f_comp uses the last logged evaluation's solved
+    episodes (an earlier evaluation's are not the final policy's)."""
+    root = tmp_path / "runs"
+    d = make_run(root, "stack", "Stack", "maple", 0, success=0.5, curve=[1.0])
+    final = json.loads((d / "final.json").read_text())
+    del final["sketches"], final["successes"]
+    (d / "final.json").write_text(json.dumps(final))
+    log = EpisodeLogger(d / "episodes")
+    t = 0.0
+    plan = {0: [(["push"], True)] * 2,
+            1: [(["grasp", "reach", "release"], True), (["grasp", "reach"], True),
+                (["atomic"], False)]}  # fmt: skip
+    for epoch, episodes in plan.items():
+        log.open_segment(epoch)
+        for ep, (sketch, ok) in enumerate(episodes):
+            for call, name in enumerate(sketch):
+                t += 1.0
+                log.log_call(episode=ep, call=call, mode="eval", info={"primitive": name,
+                             "atomic_steps": 1}, params=[], reward=0.0, sim_time=t)  # fmt: skip
+            log.log_episode(episode=ep, mode="eval", summary={"success": ok, "epoch": epoch},
+                            sim_time=t)  # fmt: skip
+    log.close()
+    loaded, warnings = load_runs(root)
+    rep = build_report(loaded, root, warnings)
+    assert rep.fcomp[("Stack", "maple")].values == pytest.approx([2 / 3])
+    assert rep.sketches[("Stack", "maple")].solved == 2
+    assert any("used the logged mcap epoch 1" in w for w in rep.warnings)

@@ -101,7 +101,7 @@ def episodes(
         box=box.SIMPLE_HEAD,
         pad_edge=False,
     )
-    for h in ("epoch", "mode", "ep", "calls", "steps", "return", "task r", "ok"):
+    for h in ("epoch", "mode", "ep", "calls", "steps", "return", "task r", "norm", "ok"):
         t.add_column(h, justify="left" if h in ("mode", "ok") else "right", no_wrap=True)
     t.add_column("sketch", ratio=1)
 
@@ -113,7 +113,7 @@ def episodes(
         t.add_row(
             str(e.get("epoch", "-")), str(e.get("mode", "-")), str(e.get("episode", "-")),
             str(e.get("calls", "-")), str(e.get("atomic_steps", "-")), num(e.get("return")),
-            num(e.get("task_return", e.get("task_reward"))),
+            num(e.get("task_reward")), num(e.get("reward_norm")),
             "yes" if ok else "no" if ok is not None else "-", show(e.get("sketch") or []),
         )  # fmt: skip
     stdout.print(t)

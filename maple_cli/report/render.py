@@ -73,6 +73,10 @@ FCOMP_NOTE = (
     "1 - Levenshtein / max length over ordered pairs; per seed, then mean ± std over seeds."
 )
 
+NO_FCOMP = (
+    "Compositionality f_comp: not defined yet (no seed has two solved final-evaluation episodes)."
+)
+
 
 def print_table(rep: Report, figures: list[Path], console: Console) -> None:
     """The report on the terminal."""
@@ -92,6 +96,8 @@ def print_table(rep: Report, figures: list[Path], console: Console) -> None:
             t.add_row(*row)
         console.print(t)
         console.print(FCOMP_NOTE, style="dim")
+    else:
+        console.print(NO_FCOMP)
     rows_s = sketch_lines(rep)
     if rows_s:
         t = Table(
@@ -132,10 +138,12 @@ def to_markdown(rep: Report, figures: list[Path], base: Path | None = None) -> s
             out.append(f"![{f.stem}]({rel.as_posix()})")
         out.append("")
     rows = fcomp_rows(rep)
+    out += ["## Compositionality", ""]
     if rows:
-        out += ["## Compositionality", ""]
         out += _md_table(["Method", *rep.tasks], rows)
         out += ["", FCOMP_NOTE, ""]
+    else:
+        out += [NO_FCOMP, ""]
     rows_s = sketch_lines(rep)
     if rows_s:
         out += [
