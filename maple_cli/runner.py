@@ -145,6 +145,7 @@ class Runner:
         command: str = "",
         env: Any = None,
         progress: ProgressFn | None = None,
+        threads: int | None = 1,
     ):
         self.spec = spec
         self.folder = Path(folder)
@@ -152,6 +153,10 @@ class Runner:
         self.command = command
         self.progress = progress
         self.device = resolve_device(spec.device)
+        if threads is not None and self.device.type == "cpu":
+            # Small networks gain little from intra-op threads, and on a shared machine
+            # oversubscribed OpenMP threads spin: 1 thread was 15x faster here under load.
+            torch.set_num_threads(threads)
         self._own_env = env is None
         self.env = env
         self._stop = False

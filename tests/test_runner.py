@@ -215,3 +215,67 @@ def test_runner_learns_the_toy_task(tmp_path: Path) -> None:
     # the untrained policy scores about 0.3 (and 0 after the first epochs of `miss`)
     assert rows[-1]["return_mean"] > 1.7
     assert sum(s == ["hit", "hit"] for s in final["sketches"]) >= 18
+
+
+# ------------------------------------------------------------------ real robosuite Lift
+BASELINES = ("maple", "atomic", "flat", "open_loop", "non_atomic")
+SHORT = [
+    "task.horizon=60",
+    "train.warmup_steps=60",
+    "train.expl_steps_per_epoch=60",
+    "train.train_steps_per_epoch=5",
+    "agent.batch_size=32",
+    "agent.hidden_sizes=[64, 64]",
+    "logging.atomic_poses=false",
+]
+
+
+@pytest.fixture(scope="module")
+def lift_sim():
+    """One robosuite Lift shared by every baseline (they differ in library and agent)."""
+    from maple_cli.envs import make_robosuite_env
+    from maple_cli.spec.loader import load_spec
+
+    spec = load_spec(ROOT / "specs" / "lift.yaml", budget="smoke", overrides=SHORT)
+    sim = make_robosuite_env(spec)
+    yield sim
+    sim.close()
+
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def lift_run(sim, baseline: str, folder: Path) -> tuple[dict, list[dict], ExperimentSpec]:
+    from maple_cli.envs import PrimitiveEnv
+    from maple_cli.spec.loader import load_library, load_spec
+
+    spec = load_spec(ROOT / "specs" / "lift.yaml", baseline, "smoke", [*SHORT, "device=cpu"])
+    env = PrimitiveEnv(spec, sim, load_library(spec))
+    final = Runner(spec, folder, env=env).run()
+    return final, rf.MetricsFile(folder / "metrics.jsonl").rows(), spec
+
+
+@pytest.mark.parametrize("baseline", BASELINES)
+def test_each_baseline_runs_an_epoch_on_lift(lift_sim, tmp_path: Path, baseline: str) -> None:
+    final, rows, spec = lift_run(lift_sim, baseline, tmp_path)
+    assert spec.baseline == baseline
+    (row,) = rows
+    assert row["epoch"] == 1 and row["grad_steps"] == 5 and row["atomic_steps"] >= 120
+    assert row["losses"]["q1_loss"] >= 0 and 0 <= row["reward_norm"] <= 100
+    names = {n for s in final["sketches"] for n in s}
+    library = set(spec.library.names)
+    assert names <= library
+    if baseline == "atomic":
+        assert library == {"atomic"}
+    if baseline == "non_atomic":
+        assert "atomic" not in library and library
+    assert json.loads((tmp_path / "run.json").read_text())["status"] == "done"
+    assert rf.load_checkpoint(tmp_path)["counters"]["grad_steps"] == 5
+    assert (tmp_path / "episodes" / "segment_00000.mcap").stat().st_size > 0
+
+
+def test_lift_same_seed_same_metrics(lift_sim, tmp_path: Path) -> None:
+    a, rows_a, _ = lift_run(lift_sim, "maple", tmp_path / "a")
+    b, rows_b, _ = lift_run(lift_sim, "maple", tmp_path / "b")
+    assert stable(rows_a) == stable(rows_b)
+    assert a["sketches"] == b["sketches"] and a["reward_norm"] == b["reward_norm"]

@@ -96,6 +96,9 @@ def run(
     runs_dir: Path = typer.Option(Path("runs"), "--runs-dir", help="Root of the run folders."),
     resume: bool = typer.Option(False, "--resume", help="Continue from the last checkpoint."),
     as_json: bool = typer.Option(False, "--json", help="Print the final metrics as JSON."),
+    threads: int = typer.Option(
+        1, "--threads", min=1, help="Torch CPU threads (1 is fastest for these sizes)."
+    ),
     progress: bool = typer.Option(
         True, "--progress/--no-progress", help="Show the progress bar on stderr."
     ),
@@ -130,6 +133,7 @@ def run(
             budget=budget,
             command=shlex.join(["maple", *sys.argv[1:]]),
             progress=_Bar(progress),
+            threads=threads,
         )
     except RunFolderError as exc:
         fail([str(exc)])

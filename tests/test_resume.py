@@ -1,0 +1,76 @@
+"""kill -9 in the middle of a real Lift run, then `maple run --resume` finishes it."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from maple_cli import run_folder as rf
+
+ROOT = Path(__file__).resolve().parents[1]
+ARGS = [
+    "run", "specs/lift.yaml", "--budget", "smoke", "--no-progress",
+    "--set", "task.horizon=60",
+    "--set", "train.epochs=4",
+    "--set", "train.warmup_steps=60",
+    "--set", "train.expl_steps_per_epoch=60",
+    "--set", "train.train_steps_per_epoch=5",
+    "--set", "eval.every=2",
+    "--set", "agent.batch_size=32",
+    "--set", "agent.hidden_sizes=[64, 64]",
+]  # fmt: skip
+ENV = {**os.environ, "MUJOCO_GL": "egl", "OMP_NUM_THREADS": "1"}
+
+
+def maple(*extra: str, runs: Path) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, "-m", "maple_cli", *ARGS, "--runs-dir", str(runs), *extra]
+    return subprocess.run(cmd, cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=120)
+
+
+def test_kill_9_then_resume_continues_from_the_checkpoint(tmp_path: Path) -> None:
+    runs = tmp_path / "runs"
+    folder = runs / "lift" / "maple" / "seed_0"
+    cmd = [sys.executable, "-m", "maple_cli", *ARGS, "--runs-dir", str(runs)]
+    proc = subprocess.Popen(
+        cmd, cwd=ROOT, env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
+    try:
+        deadline = time.monotonic() + 90
+        while time.monotonic() < deadline:
+            ckpt = rf.load_checkpoint(folder) if (folder / rf.CHECKPOINT).is_file() else None
+            if ckpt is not None and ckpt["counters"]["epoch"] >= 1:
+                break
+            assert proc.poll() is None, "the run ended before it could be killed"
+            time.sleep(0.2)
+        else:
+            raise AssertionError("no checkpoint past epoch 1 within 90 s")
+    finally:
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+
+    killed = rf.load_checkpoint(folder)["counters"]
+    info = json.loads((folder / "run.json").read_text())
+    assert info["status"] == "running" and 1 <= killed["epoch"] < 4
+
+    refused = maple(runs=runs)
+    assert refused.returncode == 2 and "--resume" in refused.stderr, refused.stderr
+
+    done = maple("--resume", "--json", runs=runs)
+    assert done.returncode == 0, done.stderr
+    final = json.loads(done.stdout)
+    assert final["run_folder"] == str(folder) and final["status"] == "done"
+
+    info = json.loads((folder / "run.json").read_text())
+    assert info["status"] == "done" and info["epoch"] == 4
+    counters = rf.load_checkpoint(folder)["counters"]
+    # every epoch's gradient steps ran exactly once: none redone, none lost
+    assert counters["grad_steps"] == 4 * 5 and counters["epoch"] == 4
+    assert counters["atomic_steps"] >= killed["atomic_steps"] + (4 - killed["epoch"]) * 60
+    rows = rf.MetricsFile(folder / "metrics.jsonl").rows()
+    assert [r["epoch"] for r in rows] == [2, 4]
+    assert final["atomic_steps"] == counters["atomic_steps"] == rows[-1]["atomic_steps"]

@@ -1,0 +1,73 @@
+"""`maple run` as a user meets it: refusals, bad input, exit codes, --json on real Lift."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import torch
+from test_runner import toy_spec
+from toy_pamdp import ToyPAMDP
+
+from maple_cli.runner import Runner
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def maple(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    env = {**os.environ, "MUJOCO_GL": "egl", "OMP_NUM_THREADS": "1"}
+    return subprocess.run(
+        [sys.executable, "-m", "maple_cli", *args],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=env,
+    )
+
+
+def finished_toy_run(runs: Path, name: str = "lift", seed: int = 0) -> Path:
+    """A finished run folder where `maple run specs/lift.yaml` would write."""
+    torch.set_num_threads(1)
+    spec = toy_spec(train={"epochs": 1}, eval={"every": 1, "final_episodes": 2})
+    spec = spec.model_copy(update={"name": name, "seed": seed})
+    folder = runs / name / "maple" / f"seed_{seed}"
+    Runner(spec, folder, env=ToyPAMDP()).run()
+    return folder
+
+
+def test_refuses_a_finished_run_folder(tmp_path: Path) -> None:
+    folder = finished_toy_run(tmp_path)
+    before = (folder / "metrics.jsonl").read_text()
+    out = maple("run", "specs/lift.yaml", "--runs-dir", str(tmp_path), "--no-progress")
+    assert out.returncode == 2, out.stderr
+    assert "already finished" in out.stderr and "--resume" in out.stderr
+    assert "Traceback" not in out.stderr
+    assert (folder / "metrics.jsonl").read_text() == before
+
+
+def test_resume_refuses_a_different_spec(tmp_path: Path) -> None:
+    finished_toy_run(tmp_path)
+    out = maple("run", "specs/lift.yaml", "--runs-dir", str(tmp_path), "--resume")
+    assert out.returncode == 2 and "different spec" in out.stderr, out.stderr
+    assert "Traceback" not in out.stderr
+
+
+def test_bad_spec_exits_2_with_file_line(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(
+        f"extends: {ROOT / 'specs' / 'defaults.yaml'}\nname: bad\ntask:\n  env: Lift\n"
+        "agent:\n  gamma: 2.0\n"
+    )
+    out = maple("run", str(bad), "--runs-dir", str(tmp_path / "runs"))
+    assert out.returncode == 2
+    assert f"{bad}:6:" in out.stderr and "agent.gamma" in out.stderr, out.stderr
+    assert "Traceback" not in out.stderr
+    assert not (tmp_path / "runs").exists()
+
+    out = maple("run", "specs/lift.yaml", "--budget", "nope", "--runs-dir", str(tmp_path))
+    assert out.returncode == 2 and "unknown budget 'nope'" in out.stderr, out.stderr
+    out = maple("run", "specs/lift.yaml", "--set", "agent.lr=-1", "--runs-dir", str(tmp_path))
+    assert out.returncode == 2 and "agent.lr" in out.stderr and "Traceback" not in out.stderr
