@@ -281,7 +281,8 @@ def to_unit(prim: PrimitiveSpec, world: dict[str, np.ndarray], env: PrimitiveEnv
             lo, hi = ws.yaw_range
             u = 2.0 * (v - lo) / max(hi - lo, 1e-9) - 1.0
         elif p.kind == "delta":
-            u = v / np.asarray(p.scale)
+            scale = np.asarray(p.scale)
+            u = np.divide(v, scale, out=np.zeros_like(v), where=scale != 0)
         else:
             u = v
         out[i : i + n] = np.clip(u, -1.0, 1.0)
