@@ -284,3 +284,22 @@ def test_sketches_from_mcap_when_final_json_has_none(tmp_path: Path) -> None:
     assert rep.fcomp[("Stack", "maple")].values == pytest.approx([2 / 3])
     assert rep.sketches[("Stack", "maple")].solved == 2
     assert any("used the logged mcap epoch 1" in w for w in rep.warnings)
+
+
+def test_odd_values_never_raise(tmp_path: Path, cli: typer.Typer) -> None:
+    root = tmp_path / "runs"
+    d = make_run(root, "lift", "Lift", "maple", 0, success=0.5, curve=[1.0])
+    (d / "run.json").write_text(json.dumps({"name": 3, "task": None, "seed": "x", "status": 7}))
+    (d / "metrics.jsonl").write_text('[1, 2]\n{"epoch": "one", "reward_norm": 5}\n\n')
+    (d / "final.json").write_text(json.dumps({"success_rate": "high", "sketches": "abc"}))
+    e = make_run(root, "lift", "Lift", "flat", 0, success=0.2)
+    (e / "final.json").write_text(json.dumps({"success_rate": 0.2, "sketches": [1, ["reach"]],
+                                              "successes": [True, "yes"]}))  # fmt: skip
+    (root / "sweep.json").write_text(json.dumps({"grid": [1, {"seed": []}]}))
+    r = CliRunner().invoke(cli, ["report", str(root), "-f", "json", "--no-files"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    assert [(c["task"], c["method"], c["mean"]) for c in doc["success"]] == [("Lift", "flat", 20.0)]
+    health = " ".join(doc["health"])
+    assert "seed 'x' is not an integer" in health and "no success_rate" in health
+    assert "unknown status '7'" in health

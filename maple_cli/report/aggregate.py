@@ -110,7 +110,7 @@ def success_table(runs: list[Run], col: dict[str, str]) -> dict[tuple[str, str],
     """Final success rate (%) per (task, method) over the seeds that have a final.json."""
     cells: dict[tuple[str, str], Stat] = {}
     for r in sorted(runs, key=lambda r: r.seed):
-        if r.final is None or not isinstance(r.final.get("success_rate"), int | float):
+        if r.final is None:
             continue
         cell = cells.setdefault((col[r.label], r.baseline), Stat([], []))
         cell.values.append(100.0 * float(r.final["success_rate"]))
@@ -131,8 +131,9 @@ def learning_curves(runs: list[Run], col: dict[str, str]) -> dict[str, dict[str,
         points: dict[int, list[tuple[float, float]]] = defaultdict(list)
         for r in group:
             for i, m in enumerate(r.metrics):
-                if isinstance(m.get("reward_norm"), int | float) and "atomic_steps" in m:
-                    points[int(m.get("epoch", i))].append((m["atomic_steps"], m["reward_norm"]))
+                x, y, e = m.get("atomic_steps"), m.get("reward_norm"), m.get("epoch", i)
+                if all(isinstance(v, int | float) and not isinstance(v, bool) for v in (x, y, e)):
+                    points[int(e)].append((float(x), float(y)))
         if not points:
             continue
         epochs = sorted(points)
@@ -185,12 +186,12 @@ def health(runs: list[Run], root: Path, col: dict[str, str]) -> list[str]:
     if err:
         lines.append(err)
     if manifest is not None:
-        finished = {(r.name, r.baseline, r.seed) for r in runs if r.final is not None}
+        finished = {(r.name, r.baseline, str(r.seed)) for r in runs if r.final is not None}
         for job in manifest["grid"]:
             if not isinstance(job, dict):
                 continue
             state = job.get("state", "?")
-            if (job.get("name"), job.get("baseline"), job.get("seed")) in finished:
+            if tuple(str(job.get(k)) for k in ("name", "baseline", "seed")) in finished:
                 continue
             what = f"{job.get('name', '?')}/{job.get('baseline', '?')} seed {job.get('seed', '?')}"
             why = f"{state}" + (f": {job['error']}" if job.get("error") else "")

@@ -55,13 +55,25 @@ class Run:
         f = self.final or {}
         sketches, successes = f.get("sketches"), f.get("successes")
         if isinstance(sketches, list) and isinstance(successes, list):
-            return [list(s) for s, ok in zip(sketches, successes, strict=False) if ok], "final.json"
+            solved = [s for s, ok in zip(sketches, successes, strict=False) if ok is True]
+            return [[str(x) for x in s] for s in solved if isinstance(s, list)], "final.json"
         eps = [e for e in read_episodes(self.path, modes=("eval",)).episodes if "epoch" in e]
         if not eps:
             return [], "none"
+        eps = [e for e in eps if isinstance(e["epoch"], int) and isinstance(e.get("sketch"), list)]
+        if not eps:
+            return [], "none"
         last = max(e["epoch"] for e in eps)
-        solved = [list(e["sketch"]) for e in eps if e["epoch"] == last and e.get("success")]
+        solved = [e["sketch"] for e in eps if e["epoch"] == last and e.get("success") is True]
         return solved, f"mcap epoch {last}"
+
+
+def _rate(final: dict | None) -> float | None:
+    """final.json's success rate, if it is a number in [0, 1]."""
+    v = (final or {}).get("success_rate")
+    if isinstance(v, int | float) and not isinstance(v, bool) and 0.0 <= v <= 1.0:
+        return float(v)
+    return None
 
 
 def _read_json(path: Path) -> tuple[Any, str | None]:
@@ -128,10 +140,20 @@ def load_run(path: Path, root: Path, deep: bool = False) -> Run:
         run.issues.append(err)
         run.state = "unknown"
     _fill_from_path(run.info, path, root)
+    for key in ("name", "task", "baseline"):
+        run.info[key] = str(run.info[key])
+    try:
+        run.info["seed"] = int(run.info["seed"])
+    except (TypeError, ValueError):
+        run.issues.append(f"run.json seed {run.info['seed']!r} is not an integer (shown as -1)")
+        run.info["seed"] = -1
     run.metrics, bad = _read_jsonl(path / "metrics.jsonl")
     run.issues += bad
     final, err = _read_json(path / "final.json")
     run.final = final if isinstance(final, dict) else None
+    if final is not None and not isinstance(_rate(run.final), float):
+        run.issues.append("final.json has no success_rate in [0, 1] (left out of the table)")
+        run.final = None
 
     status = run.info.get("status")
     progress = f"epoch {run.info.get('epoch', '?')}/{run.info.get('total_epochs', '?')}"
