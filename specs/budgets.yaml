@@ -16,10 +16,14 @@ budgets:
       eval: {every: 1, episodes: 1, final_episodes: 1}
   quick:
     description: >-
-      Sized for a laptop CPU (2 cores): smaller batch, faster learning rate and Polyak
-      rate, a shorter high-entropy phase and fewer gradient steps per atomic step.
+      Sized for a laptop CPU (2 cores, one torch thread): 128x128 networks, batch 256,
+      learning rate 3e-4 and Polyak rate 5e-3 (the paper's 3e-5 and 1e-3 need far more
+      updates), 1 gradient step per 6 atomic steps (paper: 1 per 3), a 3000-step warm-up,
+      the high-entropy phase for the first 10 of 40 epochs (paper: 200 of 1000).
+      64.5k atomic steps in all.
     overrides:
       agent:
+        hidden_sizes: [128, 128]
         batch_size: 256
         buffer_size: 200000
         lr: 3.0e-4
@@ -29,7 +33,7 @@ budgets:
         epochs: 40
         warmup_steps: 3000
         expl_steps_per_epoch: 1500
-        train_steps_per_epoch: 300
+        train_steps_per_epoch: 250
         checkpoint_every: 2
       eval: {every: 4, episodes: 10, final_episodes: 20}
   paper:
