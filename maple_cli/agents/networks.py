@@ -70,7 +70,7 @@ class StackedMLP(nn.Module):
                 w, b = w.detach(), b.detach()
             x = torch.baddbmm(b, x, w)
             if i < last:
-                x = F.relu(x)
+                x = x.relu_()  # in place: baddbmm's backward does not need its output
         return x
 
     def forward_one(self, x: torch.Tensor, j: int) -> torch.Tensor:
@@ -79,7 +79,7 @@ class StackedMLP(nn.Module):
         for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
             x = torch.addmm(b[j], x, w[j])
             if i < last:
-                x = F.relu(x)
+                x = x.relu_()
         return x
 
     def forward_rows(self, x: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
@@ -125,7 +125,7 @@ class TwinCritic(nn.Module):
         """Q of the batch's own (a, x): obs [B, O], action [B] int64, params [B, d] -> [2, B]."""
         onehot = F.one_hot(action, self.k).to(obs.dtype)
         x = torch.cat([obs, onehot, params], dim=1).expand(2, -1, -1)
-        h = F.relu(torch.baddbmm(self.b1, x, self.w1))
+        h = torch.baddbmm(self.b1, x, self.w1).relu_()
         return self.rest(h).squeeze(-1)
 
     def all_primitives(
@@ -140,10 +140,12 @@ class TwinCritic(nn.Module):
         w_s, w_a, w_x = w1[:, :o], w1[:, o : o + k], w1[:, o + k :]
         n, batch = params.shape[0], obs.shape[0]
         hs = torch.baddbmm(b1, obs.expand(2, -1, -1), w_s)  # [2, B, H]
-        base = hs.unsqueeze(1) + w_a.unsqueeze(2)  # [2, k, B, H]
-        hx = torch.bmm(params.reshape(1, n * batch, -1).expand(2, -1, -1), w_x)
-        h = F.relu(base + hx.view(2, n, batch, -1))
-        return self.rest(h.view(2, k * batch, -1), frozen=frozen).view(2, k, batch)
+        base = (hs.unsqueeze(1) + w_a.unsqueeze(2)).view(2, k * batch, -1)  # [2, k B, H]
+        if n == 1:  # one x for every primitive
+            params = params.expand(k, -1, -1)
+        x = params.reshape(1, k * batch, -1).expand(2, -1, -1)
+        h = torch.baddbmm(base, x, w_x).relu_()
+        return self.rest(h, frozen=frozen).view(2, k, batch)
 
 
 def tanh_gaussian(

@@ -19,7 +19,9 @@ torch generators (the original never seeded torch).
 from __future__ import annotations
 
 import copy
+import ctypes
 import math
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,6 +64,24 @@ def entropy_targets(spec: AgentSpec, k: int, d: int, epoch: int) -> tuple[float,
     return factor * math.log(k), param
 
 
+def keep_freed_memory() -> None:
+    """Ask glibc to keep freed memory for reuse instead of returning it to the OS.
+
+    An update allocates and frees tens of MB of temporaries; by default glibc unmaps them,
+    so every step faults in and zeroes fresh pages again (~7000 page faults per paper-size
+    update). Process-wide and harmless: the peak heap stays mapped.
+    """
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+    except OSError:
+        return
+    m_trim_threshold, m_mmap_threshold = -1, -3
+    libc.mallopt(m_mmap_threshold, 32 * 2**20)  # glibc's maximum
+    libc.mallopt(m_trim_threshold, 2**30)
+
+
 class Agent:
     """Hierarchical SAC over a primitive library; see the module docstring for the losses."""
 
@@ -81,6 +101,8 @@ class Agent:
         self.spec = spec
         self.variant = VARIANTS[spec.method]
         self.device = torch.device(device)
+        if self.device.type == "cpu":
+            keep_freed_memory()
         self.obs_dim = obs_dim
         self.param_dims = list(param_dims)
         self.k = len(param_dims)

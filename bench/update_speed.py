@@ -1,0 +1,281 @@
+"""Gradient updates per second at paper sizes: our agent against the reference's pattern.
+
+(a) `maple_cli.agents` (every head once per batch, heads and twin critics as batched
+matmuls, critics frozen in the policy loss, one backward pass).
+(b) A re-statement of the original code's computation pattern (UT-Austin-RPL/maple,
+SACHybridTrainer + PAMDPPolicy): the batch tiled k times and every head run on all k*B rows,
+the critics evaluated on the tiled batch with their weight gradients computed (and then
+zeroed), every head run on next_obs for the target, separate networks, optimisers and
+backward passes, Polyak update parameter by parameter.
+
+Both run interleaved in one process, on the same batch, so machine load hits both alike.
+The update's FLOPs are counted analytically (forward and backward of every GEMM that the
+implementation runs) and compared with the rate of a large torch.mm measured in the same run.
+
+    python bench/update_speed.py                     # paper sizes, 2 threads
+    python bench/update_speed.py --rounds 3 --seconds 5 --threads 1
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import statistics
+import time
+from pathlib import Path
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from maple_cli.agents import make_agent
+from maple_cli.spec.schema import AgentSpec
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+# ------------------------------------------------------------------ FLOP counting
+def gemm(m: int, k: int, n: int, *, dw: bool, dx: bool) -> int:
+    """FLOPs of an [m, k] x [k, n] GEMM forward, plus its weight / input gradients."""
+    return 2 * m * k * n * (1 + int(dw) + int(dx))
+
+
+def mlp_flops(m: int, sizes: list[int], *, train: bool, input_grad: bool = False) -> int:
+    """FLOPs of one MLP on m rows; train: weight gradients; input_grad: dX of layer 1 too."""
+    total = 0
+    for i, (a, b) in enumerate(zip(sizes[:-1], sizes[1:], strict=True)):
+        total += gemm(m, a, b, dw=train, dx=train and (i > 0 or input_grad))
+    return total
+
+
+def ours_flops(b: int, o: int, k: int, d: int, h: list[int]) -> int:
+    """GEMM FLOPs of one maple_cli update (method maple)."""
+    critic_in = o + k + d
+    f = 0
+    # critic target (no grad): task policy and the sampled head on next_obs, target critics
+    f += mlp_flops(b, [o, *h, k], train=False)
+    f += mlp_flops(b, [o, *h, 2 * d], train=False)
+    f += 2 * mlp_flops(b, [critic_in, *h, 1], train=False)
+    # critic loss on the batch's (a, x)
+    f += 2 * mlp_flops(b, [critic_in, *h, 1], train=True)
+    # policy loss: task policy, each head once on B rows
+    f += mlp_flops(b, [o, *h, k], train=True)
+    f += k * mlp_flops(b, [o, *h, 2 * d], train=True)
+    # frozen critics for every primitive: s-projection once, x part and deeper layers k times,
+    # input gradients only (dX), no weight gradients
+    f += 2 * gemm(b, o, h[0], dw=False, dx=False)
+    f += 2 * gemm(k * b, d, h[0], dw=False, dx=True)
+    for a, c in zip(h, [*h[1:], 1], strict=True):
+        f += 2 * gemm(k * b, a, c, dw=False, dx=True)
+    return f
+
+
+def reference_flops(b: int, o: int, k: int, d: int, h: list[int]) -> int:
+    """GEMM FLOPs of one update in the reference's pattern."""
+    critic_in = o + k + d
+    f = 0
+    f += mlp_flops(b, [o, *h, k], train=True)  # task policy on obs
+    f += k * mlp_flops(k * b, [o, *h, 2 * d], train=True)  # every head on the tiled batch
+    f += 2 * mlp_flops(k * b, [critic_in, *h, 1], train=True, input_grad=True)  # Q, dW wasted
+    f += 2 * mlp_flops(b, [critic_in, *h, 1], train=True)  # critic loss
+    f += mlp_flops(b, [o, *h, k], train=False)  # task policy on next_obs
+    f += k * mlp_flops(b, [o, *h, 2 * d], train=False)  # every head on next_obs
+    f += 2 * mlp_flops(b, [critic_in, *h, 1], train=False)  # target critics
+    return f
+
+
+# ------------------------------------------------------------------ the reference pattern
+class RefMlp(nn.Module):
+    """rlkit-style Mlp: ReLU hidden layers, last layer uniform +-init_w."""
+
+    def __init__(self, sizes: list[int], init_w: float = 1e-3) -> None:
+        super().__init__()
+        pairs = zip(sizes[:-1], sizes[1:], strict=True)
+        self.layers = nn.ModuleList(nn.Linear(a, b) for a, b in pairs)
+        nn.init.uniform_(self.layers[-1].weight, -init_w, init_w)
+        nn.init.uniform_(self.layers[-1].bias, -init_w, init_w)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        for layer in self.layers[:-1]:
+            x = F.relu(layer(x))
+        return self.layers[-1](x)
+
+
+class ReferencePattern:
+    """The original trainer's computation for one update (see the module docstring)."""
+
+    def __init__(self, o: int, k: int, d: int, h: list[int], spec: AgentSpec) -> None:
+        self.k, self.d, self.spec = k, d, spec
+        self.task = RefMlp([o, *h, k])
+        self.heads = nn.ModuleList(RefMlp([o, *h, 2 * d]) for _ in range(k))
+        self.qf1, self.qf2 = RefMlp([o + k + d, *h, 1], 3e-3), RefMlp([o + k + d, *h, 1], 3e-3)
+        self.tqf1, self.tqf2 = RefMlp([o + k + d, *h, 1], 3e-3), RefMlp([o + k + d, *h, 1], 3e-3)
+        self.log_alpha_s = torch.zeros(1, requires_grad=True)
+        self.log_alpha_p = torch.zeros(1, requires_grad=True)
+        lr = spec.lr
+        policy_params = [*self.task.parameters(), *self.heads.parameters()]
+        self.policy_opt = torch.optim.Adam(policy_params, lr=lr)
+        self.qf1_opt = torch.optim.Adam(self.qf1.parameters(), lr=lr)
+        self.qf2_opt = torch.optim.Adam(self.qf2.parameters(), lr=lr)
+        self.alpha_s_opt = torch.optim.Adam([self.log_alpha_s], lr=lr)
+        self.alpha_p_opt = torch.optim.Adam([self.log_alpha_p], lr=lr)
+
+    def _params(self, obs: torch.Tensor, ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """ParallelHybridPolicy: every head on every row, then each row's own head picked."""
+        outs = torch.stack([head(obs) for head in self.heads], dim=1)
+        out = outs[torch.arange(obs.shape[0]), ids]
+        mean, log_std = out[:, : self.d], out[:, self.d :].clamp(-20, 2)
+        std = log_std.exp()
+        u = mean + std * torch.randn_like(mean)
+        logp = torch.distributions.Normal(mean, std).log_prob(u).sum(1)
+        logp = logp - torch.log(1 - torch.tanh(u) ** 2 + 1e-6).sum(1)
+        return torch.tanh(u), logp
+
+    def update(self, batch: dict[str, torch.Tensor]) -> None:
+        k, s = self.k, self.spec
+        obs, next_obs = batch["obs"], batch["next_obs"]
+        b = obs.shape[0]
+        target_s, target_p = 0.5 * math.log(k), -float(self.d)
+        # policy and alpha losses: every (s, primitive) pair, i.e. the batch tiled k times
+        logp_s = F.log_softmax(self.task(obs).clamp(-10, 10), -1).reshape(-1)
+        obs_t = obs.repeat_interleave(k, 0)
+        ids = torch.arange(k).repeat(b)
+        x, logp_p = self._params(obs_t, ids)
+        actions = torch.cat([F.one_hot(ids, k).float(), x], 1)
+
+        def reduce(t: torch.Tensor) -> torch.Tensor:
+            return (t * logp_s.exp()).reshape(b, k).sum(1).mean()
+
+        alpha_s_loss = -self.log_alpha_s * reduce(logp_s + target_s).detach()
+        alpha_p_loss = -self.log_alpha_p * reduce(logp_p + target_p).detach()
+        alpha_s, alpha_p = self.log_alpha_s.exp(), self.log_alpha_p.exp()
+        sa = torch.cat([obs_t, actions], 1)
+        q_new = torch.min(self.qf1(sa), self.qf2(sa)).squeeze(1)
+        policy_loss = reduce(alpha_p * logp_p + alpha_s * logp_s - q_new)
+        # critic losses
+        sa = torch.cat([obs, F.one_hot(batch["action"], k).float(), batch["params"]], 1)
+        q1, q2 = self.qf1(sa).squeeze(1), self.qf2(sa).squeeze(1)
+        next_logp = F.log_softmax(self.task(next_obs).clamp(-10, 10), -1)
+        next_a = torch.multinomial(next_logp.exp(), 1).squeeze(1)
+        next_x, next_logp_p = self._params(next_obs, next_a)
+        nsa = torch.cat([next_obs, F.one_hot(next_a, k).float(), next_x], 1)
+        tq = torch.min(self.tqf1(nsa), self.tqf2(nsa)).squeeze(1)
+        tq = tq - alpha_p * next_logp_p - alpha_s * next_logp.gather(1, next_a[:, None])[:, 0]
+        y = (s.reward_scale * batch["reward"] + (1 - batch["done"]) * s.gamma * tq).detach()
+        qf1_loss, qf2_loss = F.mse_loss(q1, y), F.mse_loss(q2, y)
+        # the original's order of backward passes and steps
+        for loss, opt in [
+            (alpha_s_loss, self.alpha_s_opt),
+            (alpha_p_loss, self.alpha_p_opt),
+            (policy_loss, self.policy_opt),
+            (qf1_loss, self.qf1_opt),
+            (qf2_loss, self.qf2_opt),
+        ]:
+            opt.zero_grad()
+            loss.sum().backward()
+            opt.step()
+        with torch.no_grad():
+            for src, dst in [(self.qf1, self.tqf1), (self.qf2, self.tqf2)]:
+                for p, tp in zip(src.parameters(), dst.parameters(), strict=True):
+                    tp.data.copy_(tp.data * (1.0 - s.tau) + p.data * s.tau)
+
+
+# ------------------------------------------------------------------ timing
+def mm_rate(n: int = 4096, reps: int = 6) -> float:
+    """Best fp32 GEMM rate (FLOP/s) of torch.mm on n x n matrices."""
+    a, b = torch.randn(n, n), torch.randn(n, n)
+    a @ b
+    best = 0.0
+    for _ in range(reps):
+        t = time.perf_counter()
+        a @ b
+        best = max(best, 2 * n**3 / (time.perf_counter() - t))
+    return best
+
+
+def rate(update, batch: dict[str, torch.Tensor], seconds: float) -> float:
+    """Updates per second over at least `seconds` (and at least 3 updates)."""
+    update(batch)
+    n, t0 = 0, time.perf_counter()
+    while n < 3 or time.perf_counter() - t0 < seconds:
+        update(batch)
+        n += 1
+    return n / (time.perf_counter() - t0)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--batch", type=int, default=1024)
+    p.add_argument("--obs", type=int, default=50)
+    p.add_argument("--k", type=int, default=5)
+    p.add_argument("--d", type=int, default=8)
+    p.add_argument("--hidden", type=int, nargs="+", default=[256, 256])
+    p.add_argument("--threads", type=int, default=os.cpu_count())
+    p.add_argument("--rounds", type=int, default=5)
+    p.add_argument("--seconds", type=float, default=4.0, help="per implementation per round")
+    p.add_argument("--out", type=Path, default=RESULTS / "update_speed.json")
+    args = p.parse_args()
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(0)
+    b, o, k, d, h = args.batch, args.obs, args.k, args.d, list(args.hidden)
+    spec = AgentSpec(hidden_sizes=h, batch_size=b)
+    agent = make_agent(o, [d] * k, spec, device=torch.device("cpu"), seed=0)
+    ref = ReferencePattern(o, k, d, h, spec)
+    g = torch.Generator().manual_seed(0)
+    batch = {
+        "obs": torch.randn(b, o, generator=g),
+        "next_obs": torch.randn(b, o, generator=g),
+        "call_index": torch.randint(0, 20, (b,), generator=g),
+        "next_call_index": torch.randint(0, 20, (b,), generator=g),
+        "action": torch.randint(0, k, (b,), generator=g),
+        "params": torch.rand(b, d, generator=g) * 2 - 1,
+        "reward": torch.randn(b, generator=g),
+        "done": (torch.rand(b, generator=g) < 0.05).float(),
+    }
+    f_ours, f_ref = ours_flops(b, o, k, d, h), reference_flops(b, o, k, d, h)
+    load_before = os.getloadavg()
+    rows = []
+    for r in range(args.rounds):
+        mm = mm_rate()
+        ours = rate(lambda bt: agent.update(bt, 1000), batch, args.seconds)
+        theirs = rate(ref.update, batch, args.seconds)
+        rows.append({"round": r, "mm_gflops": mm / 1e9, "ours_ups": ours, "ref_ups": theirs})
+        print(
+            f"round {r}: mm {mm / 1e9:6.1f} GFLOP/s | ours {ours:6.2f} upd/s "
+            f"({f_ours * ours / 1e9:6.1f} GFLOP/s) | reference {theirs:6.2f} upd/s | "
+            f"x{ours / theirs:4.2f}",
+            flush=True,
+        )
+    load_after = os.getloadavg()
+    med = {key: statistics.median(row[key] for row in rows) for key in rows[0] if key != "round"}
+    ratios = [row["ours_ups"] / row["ref_ups"] for row in rows]
+    best_mm = max(row["mm_gflops"] for row in rows)
+    result = {
+        "sizes": {"batch": b, "obs": o, "k": k, "d": d, "hidden": h},
+        "threads": args.threads,
+        "cpu": platform.processor() or platform.machine(),
+        "torch": torch.__version__,
+        "load_avg_before": load_before,
+        "load_avg_after": load_after,
+        "rounds": rows,
+        "ours_updates_per_s": med["ours_ups"],
+        "reference_updates_per_s": med["ref_ups"],
+        "speedup_median": statistics.median(ratios),
+        "flops_per_update_ours": f_ours,
+        "flops_per_update_reference": f_ref,
+        "mm_gflops_median": med["mm_gflops"],
+        "mm_gflops_best": best_mm,
+        "ours_gflops": f_ours * med["ours_ups"] / 1e9,
+        "reference_gflops": f_ref * med["ref_ups"] / 1e9,
+        "ours_fraction_of_mm": f_ours * med["ours_ups"] / 1e9 / med["mm_gflops"],
+    }
+    print(json.dumps({key: v for key, v in result.items() if key != "rounds"}, indent=1))
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(result, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
