@@ -238,3 +238,49 @@ def test_peg_misaligned_30_degrees_fails(peg):
     # the same place, off axis by 6 cm: also not inserted
     place(env, env.peg, c + [0.06, 0.0, 0.0], yaw=-np.pi / 2)
     assert not env._check_success()
+
+
+# ----- the shipped plans solve the tasks (20-episode figures: bench/plans_custom.py) -----
+@pytest.fixture(scope="module")
+def plan_envs():
+    from maple_cli.envs import build_env
+    from maple_cli.spec.loader import load_spec
+
+    envs = {
+        name: build_env(load_spec(f"specs/{name}.yaml")) for name in ("cleanup", "peg_insertion")
+    }
+    yield envs
+    for env in envs.values():
+        env.close()
+
+
+def test_cleanup_plan_succeeds(plan_envs):
+    from maple_cli.plans import load_plan, run_episode
+
+    env = plan_envs["cleanup"]
+    result = run_episode(env, load_plan("specs/plans/cleanup.yaml", env), seed=3, keep_calls=True)
+    assert result.success and result.success_final, result.summary()
+    assert env.env.spam_in_bin() and env.env.jello_to_corner() < C.JELLO_SUCCESS_DIST
+    assert {"push", "grasp", "reach", "release"} <= set(result.sketch)
+    assert result.calls[-1]["task_reward"] > 0.8 * SCALE
+    assert result.atomic_steps <= env.horizon
+
+
+def test_peg_plan_succeeds_through_the_reward_stages(plan_envs):
+    from maple_cli.plans import load_plan, run_episode
+
+    env = plan_envs["peg_insertion"]
+    result = run_episode(
+        env, load_plan("specs/plans/peg_insertion.yaml", env), seed=5, keep_calls=True
+    )
+    assert result.success and result.success_final, result.summary()
+    t, d, cos = env.env.alignment()
+    assert d < P.SUCCESS_D and abs(t) <= P.SUCCESS_T and cos > P.SUCCESS_COS
+    names = [c["primitive"] for c in result.calls]
+    assert names.count("grasp") == 1 and "reach" in names and names[-1] == "atomic"
+    g = names.index("grasp")
+    assert result.calls[g - 1]["task_reward"] < 0.1 * SCALE + 1e-9  # reaching only
+    assert result.calls[g]["task_reward"] >= 0.15 * SCALE  # the handle is held
+    r = names.index("reach")
+    assert result.calls[r]["task_reward"] > result.calls[g]["task_reward"]  # aligned better
+    assert result.calls[-1]["task_reward"] == pytest.approx(SCALE)  # inserted
