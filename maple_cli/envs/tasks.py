@@ -222,10 +222,11 @@ class MapleNutAssemblyRound(MapleTask, NutAssemblyRound):
 
 
 class MapleWipe(MapleTask, Wipe):
-    """Wipe (robosuite's 150-marker layout). `unwiped_centroid` is absent when every marker
-    is wiped, so an affordance group on it scores 0 then (the reference's empty set)."""
+    """Wipe with 150 markers. `unwiped_centroid` (and `unwiped_nearest`, the unwiped marker
+    nearest the end effector in xy) are absent when every marker is wiped, so an affordance
+    group on them scores 0 then (the reference's empty set)."""
 
-    point_names = ("unwiped_centroid",)
+    point_names = ("unwiped_centroid", "unwiped_nearest")
     task_config = {
         **DEFAULT_WIPE_CONFIG,
         "num_markers": 150,
@@ -251,7 +252,9 @@ class MapleWipe(MapleTask, Wipe):
         if not keep:
             return {}
         pos = self.sim.data.body_xpos[self._maple_marker_ids[keep]]
-        return {"unwiped_centroid": pos.mean(axis=0)}
+        eef = self.sim.data.site_xpos[self.robots[0].eef_site_id["right"]]
+        nearest = pos[int(np.argmin(np.sum((pos[:, :2] - eef[:2]) ** 2, axis=1)))]
+        return {"unwiped_centroid": pos.mean(axis=0), "unwiped_nearest": np.array(nearest)}
 
     def maple_wiped_fraction(self) -> float:
         return len(self.wiped_markers) / max(1, len(self._maple_markers))
