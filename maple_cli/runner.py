@@ -302,13 +302,13 @@ class Runner:
             state = rf.load_checkpoint(self.folder)
         self._start_info(started)
         rf.atomic_write_bytes(self.folder / "spec.yaml", rf.spec_to_yaml(self.spec).encode())
-        self._write_info("running")
         try:
             self._build()
             if state is not None:
                 self._load(state)
             elif self.metrics.path.exists():
                 self.metrics.truncate(0)
+            self._write_info("running")
             self._open_logger()
             finished = self._loop()
         except BaseException as exc:
@@ -504,6 +504,7 @@ class Runner:
         self.metrics.append(row)
         c["metrics_rows"] += 1
         c["last_success"] = row["success_rate"]
+        c["last_updates_per_s"] = row["updates_per_s"] or None
         c["since_eval"] = {"loss_sums": {}, "updates": 0, "train_s": 0.0, "alphas": {}}
         if self.logger is not None:
             self.logger.log_metrics(row, c["sim_steps"] / spec.task.control_freq)
@@ -555,7 +556,9 @@ class Runner:
                 "epoch": c["epoch"],
                 "epochs": self.spec.train.epochs,
                 "last_success": c["last_success"],
-                "updates_per_s": acc["updates"] / acc["train_s"] if acc["train_s"] else None,
+                "updates_per_s": acc["updates"] / acc["train_s"]
+                if acc["train_s"]
+                else c.get("last_updates_per_s"),
                 "eta_s": self._remaining_s(),
             }
         )

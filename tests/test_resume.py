@@ -10,7 +10,10 @@ import sys
 import time
 from pathlib import Path
 
+from typer.testing import CliRunner
+
 from maple_cli import run_folder as rf
+from maple_cli.cli import app
 
 ROOT = Path(__file__).resolve().parents[1]
 ARGS = [
@@ -27,9 +30,9 @@ ARGS = [
 ENV = {**os.environ, "MUJOCO_GL": "egl", "OMP_NUM_THREADS": "1"}
 
 
-def maple(*extra: str, runs: Path) -> subprocess.CompletedProcess:
-    cmd = [sys.executable, "-m", "maple_cli", *ARGS, "--runs-dir", str(runs), *extra]
-    return subprocess.run(cmd, cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=120)
+def maple(*extra: str, runs: Path):
+    """The CLI in this process (the kill needs a child; the rest need not pay its start-up)."""
+    return CliRunner().invoke(app, [*ARGS, "--runs-dir", str(runs), *extra])
 
 
 def test_kill_9_then_resume_continues_from_the_checkpoint(tmp_path: Path) -> None:
@@ -58,10 +61,10 @@ def test_kill_9_then_resume_continues_from_the_checkpoint(tmp_path: Path) -> Non
     assert info["status"] == "running" and 1 <= killed["epoch"] < 4
 
     refused = maple(runs=runs)
-    assert refused.returncode == 2 and "--resume" in refused.stderr, refused.stderr
+    assert refused.exit_code == 2 and "--resume" in refused.stderr, refused.stderr
 
     done = maple("--resume", "--json", runs=runs)
-    assert done.returncode == 0, done.stderr
+    assert done.exit_code == 0, done.stderr
     final = json.loads(done.stdout)
     assert final["run_folder"] == str(folder) and final["status"] == "done"
 

@@ -10,10 +10,17 @@ from pathlib import Path
 import torch
 from test_runner import toy_spec
 from toy_pamdp import ToyPAMDP
+from typer.testing import CliRunner
 
+from maple_cli.cli import app
 from maple_cli.runner import Runner
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def maple_in_process(*args: str):
+    """The CLI in this process (no interpreter start-up): exit code and stderr."""
+    return CliRunner().invoke(app, list(args))
 
 
 def maple(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
@@ -50,9 +57,8 @@ def test_refuses_a_finished_run_folder(tmp_path: Path) -> None:
 
 def test_resume_refuses_a_different_spec(tmp_path: Path) -> None:
     finished_toy_run(tmp_path)
-    out = maple("run", "specs/lift.yaml", "--runs-dir", str(tmp_path), "--resume")
-    assert out.returncode == 2 and "different spec" in out.stderr, out.stderr
-    assert "Traceback" not in out.stderr
+    out = maple_in_process("run", "specs/lift.yaml", "--runs-dir", str(tmp_path), "--resume")
+    assert out.exit_code == 2 and "different spec" in out.stderr, out.stderr
 
 
 def test_bad_spec_exits_2_with_file_line(tmp_path: Path) -> None:
@@ -67,7 +73,12 @@ def test_bad_spec_exits_2_with_file_line(tmp_path: Path) -> None:
     assert "Traceback" not in out.stderr
     assert not (tmp_path / "runs").exists()
 
-    out = maple("run", "specs/lift.yaml", "--budget", "nope", "--runs-dir", str(tmp_path))
-    assert out.returncode == 2 and "unknown budget 'nope'" in out.stderr, out.stderr
-    out = maple("run", "specs/lift.yaml", "--set", "agent.lr=-1", "--runs-dir", str(tmp_path))
-    assert out.returncode == 2 and "agent.lr" in out.stderr and "Traceback" not in out.stderr
+    out = maple_in_process(
+        "run", "specs/lift.yaml", "--budget", "nope", "--runs-dir", str(tmp_path)
+    )
+    assert out.exit_code == 2 and "unknown budget 'nope'" in out.stderr, out.stderr
+    out = maple_in_process(
+        "run", "specs/lift.yaml", "--set", "agent.lr=-1", "--runs-dir", str(tmp_path)
+    )
+    assert out.exit_code == 2 and "--set agent.lr=-1" in out.stderr, out.stderr
+    assert not (tmp_path / "lift").exists()

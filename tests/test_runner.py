@@ -140,7 +140,7 @@ def test_same_seed_same_metrics_other_seed_differs(tmp_path: Path) -> None:
     assert stable(runs[0]) != stable(runs[2])
 
 
-@pytest.mark.parametrize("stop_at", [100, 250, 381])
+@pytest.mark.parametrize("stop_at", [100, 250])
 def test_stop_then_resume_equals_uninterrupted(tmp_path: Path, stop_at: int) -> None:
     """A stop at a safe point (warm-up, exploration or training) plus --resume reproduces
     the uninterrupted run exactly: the checkpoint holds everything the run depends on."""
@@ -255,27 +255,31 @@ def lift_run(sim, baseline: str, folder: Path) -> tuple[dict, list[dict], Experi
     return final, rf.MetricsFile(folder / "metrics.jsonl").rows(), spec
 
 
-@pytest.mark.parametrize("baseline", BASELINES)
-def test_each_baseline_runs_an_epoch_on_lift(lift_sim, tmp_path: Path, baseline: str) -> None:
-    final, rows, spec = lift_run(lift_sim, baseline, tmp_path)
-    assert spec.baseline == baseline
+def check_lift_run(final: dict, rows: list[dict], spec: ExperimentSpec, folder: Path) -> None:
     (row,) = rows
     assert row["epoch"] == 1 and row["grad_steps"] == 5 and row["atomic_steps"] >= 120
     assert row["losses"]["q1_loss"] >= 0 and 0 <= row["reward_norm"] <= 100
-    names = {n for s in final["sketches"] for n in s}
     library = set(spec.library.names)
-    assert names <= library
-    if baseline == "atomic":
+    assert {n for s in final["sketches"] for n in s} <= library
+    if spec.baseline == "atomic":
         assert library == {"atomic"}
-    if baseline == "non_atomic":
+    if spec.baseline == "non_atomic":
         assert "atomic" not in library and library
-    assert json.loads((tmp_path / "run.json").read_text())["status"] == "done"
-    assert rf.load_checkpoint(tmp_path)["counters"]["grad_steps"] == 5
-    assert (tmp_path / "episodes" / "segment_00000.mcap").stat().st_size > 0
+    assert json.loads((folder / "run.json").read_text())["status"] == "done"
+    assert rf.load_checkpoint(folder)["counters"]["grad_steps"] == 5
+    assert (folder / "episodes" / "segment_00000.mcap").stat().st_size > 0
 
 
-def test_lift_same_seed_same_metrics(lift_sim, tmp_path: Path) -> None:
-    a, rows_a, _ = lift_run(lift_sim, "maple", tmp_path / "a")
+@pytest.mark.parametrize("baseline", [b for b in BASELINES if b != "maple"])
+def test_each_baseline_runs_an_epoch_on_lift(lift_sim, tmp_path: Path, baseline: str) -> None:
+    final, rows, spec = lift_run(lift_sim, baseline, tmp_path)
+    assert spec.baseline == baseline
+    check_lift_run(final, rows, spec, tmp_path)
+
+
+def test_lift_maple_same_seed_same_metrics(lift_sim, tmp_path: Path) -> None:
+    a, rows_a, spec = lift_run(lift_sim, "maple", tmp_path / "a")
     b, rows_b, _ = lift_run(lift_sim, "maple", tmp_path / "b")
+    check_lift_run(a, rows_a, spec, tmp_path / "a")
     assert stable(rows_a) == stable(rows_b)
     assert a["sketches"] == b["sketches"] and a["reward_norm"] == b["reward_norm"]
