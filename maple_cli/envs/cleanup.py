@@ -18,6 +18,7 @@ Geometry (world frame, table top at z 0.8, table centre at `table_offset`):
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
 from collections import OrderedDict
 
 import numpy as np
@@ -52,6 +53,19 @@ def quat_yaw_wxyz(q: np.ndarray) -> float:
     """Yaw about world z of a MuJoCo (w, x, y, z) quaternion."""
     w, x, y, z = q
     return float(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+
+
+def look_at_camera(name: str, pos, target) -> ET.Element:
+    """A fixed MuJoCo camera at `pos` looking at `target` (world), image up toward +z."""
+    pos, target = np.asarray(pos, dtype=float), np.asarray(target, dtype=float)
+    f = (target - pos) / np.linalg.norm(target - pos)
+    x = np.cross(f, [0.0, 0.0, 1.0])
+    x /= np.linalg.norm(x)
+    y = np.cross(x, f)  # the camera looks along its -z, so y = (-f) x x = x x f
+    axes = " ".join(f"{v:.5f}" for v in (*x, *y))
+    return ET.Element(
+        "camera", mode="fixed", name=name, pos=" ".join(f"{v:.4f}" for v in pos), xyaxes=axes
+    )
 
 
 class StorageBin(CompositeObject):
@@ -199,6 +213,25 @@ class Cleanup(ManipulationEnv):
             table_offset=self.table_offset,
         )
         arena.set_origin([0, 0, 0])
+        # The push target's success disk, drawn on the table top (visual only, no contact).
+        corner = np.array([*CORNER_REL_XY, self.table_full_size[2] / 2 + 0.0005])
+        arena.table_body.append(
+            ET.Element(
+                "geom",
+                name="corner_target_visual",
+                type="cylinder",
+                pos=" ".join(f"{v:.4f}" for v in corner),
+                size=f"{JELLO_SUCCESS_DIST} 0.0005",
+                rgba="0.1 0.7 0.2 0.25",
+                contype="0",
+                conaffinity="0",
+                group="1",
+            )
+        )
+
+        arena.worldbody.append(
+            look_at_camera("cleanup_view", (0.55, 0.35, 1.45), (-0.12, -0.02, 0.80))
+        )
 
         self.bin = StorageBin("bin")
         table_centre_z = self.table_offset[2] - self.table_full_size[2] / 2

@@ -33,7 +33,7 @@ from robosuite.utils.mjcf_utils import add_to_dict
 from robosuite.utils.observables import Observable, sensor
 from robosuite.utils.transform_utils import convert_quat
 
-from maple_cli.envs.cleanup import quat_yaw_wxyz, yaw_quat_wxyz
+from maple_cli.envs.cleanup import look_at_camera, quat_yaw_wxyz, yaw_quat_wxyz
 
 HOLE_REL = np.array([0.0, -0.30, 0.10])
 """Hole centre relative to the table top centre."""
@@ -225,6 +225,9 @@ class PegInsertion(ManipulationEnv):
         arena.set_origin([0, 0, 0])
 
         self.hole_pos = self.table_offset + HOLE_REL
+        arena.worldbody.append(
+            look_at_camera("peg_view", (0.30, 0.50, 1.10), (-0.075, -0.18, 0.88))
+        )
         self.block = HoleBlock("block", hole_height=HOLE_REL[2])
         # The block's body origin is the hole centre (its geoms are laid out around it).
         self.block.get_obj().set("pos", " ".join(f"{v:.5f}" for v in self.hole_pos))
