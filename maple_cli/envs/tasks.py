@@ -15,7 +15,10 @@ has no constructor argument for a reference setting, the subclass sets it:
 - PickPlaceCan: both bins moved from robosuite's x = 0.1 to x = 0.0 (bin1 (0, -0.25, 0.8),
   bin2 (0, 0.28, 0.8)), centred on the reference's bounds x in [-0.15, 0.15], so that the
   can's spawn area and its target quadrant lie inside them.
-- Door: robosuite's own layout.
+- Door: robosuite's layout, but the latch handle's bar stands 4 cm further out from the door
+  panel (14 cm instead of 10): with the gripper pointing down, as the reference's
+  position-only controller holds it, the Panda hand (about 20 cm wide across its fingers)
+  cannot centre over robosuite's bar without hitting the panel, so no top grasp exists.
 Subclassing a robosuite environment registers it under the class name, so robosuite.make
 can build it.
 """
@@ -153,6 +156,16 @@ class MapleDoor(MapleTask, Door):
     """Door with latch (robosuite's layout); success when the hinge opens past 0.3 rad."""
 
     point_names = ("handle", "door")
+    handle_standoff = 0.14
+    """Distance of the handle bar from the latch axis along the door normal (robosuite 0.10)."""
+
+    def _load_model(self) -> None:
+        super()._load_model()
+        body = self.model.worldbody
+        d = self.handle_standoff
+        body.find(".//geom[@name='Door_handle']").set("pos", f"0.075 {-d} 0")
+        body.find(".//site[@name='Door_handle']").set("pos", f"0.125 {-d} 0")
+        body.find(".//geom[@name='Door_handle_base']").set("fromto", f"0 0.0625 0 0 {-d - 0.025} 0")
 
     def maple_points(self) -> dict[str, np.ndarray]:
         return {
