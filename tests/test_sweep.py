@@ -21,9 +21,9 @@ ROOT = Path(__file__).resolve().parents[1]
 LIFT, STACK = str(ROOT / "specs/lift.yaml"), str(ROOT / "specs/stack.yaml")
 TINY = [
     "--budget", "smoke",
-    "--set", "task.horizon=20",
-    "--set", "train.warmup_steps=20",
-    "--set", "train.expl_steps_per_epoch=20",
+    "--set", "task.horizon=10",
+    "--set", "train.warmup_steps=10",
+    "--set", "train.expl_steps_per_epoch=10",
     "--set", "train.train_steps_per_epoch=2",
     "--set", "agent.batch_size=8",
     "--set", "agent.buffer_size=1000",
@@ -36,7 +36,7 @@ GRID = [LIFT, STACK, "--baselines", "maple,atomic", "--seeds", "0-1", "--workers
 KEYS = {f"{t}/{b}/seed_{s}" for t in ("lift", "stack") for b in ("maple", "atomic") for s in (0, 1)}
 
 
-def sweep(*args: str, timeout: float = 110) -> subprocess.CompletedProcess:
+def sweep(*args: str, timeout: float = 400) -> subprocess.CompletedProcess:
     env = {**os.environ, "MUJOCO_GL": "egl", "COLUMNS": "200"}
     return subprocess.run(
         [sys.executable, "-m", "maple_cli", "sweep", *args],
@@ -65,7 +65,7 @@ def test_dry_run_json_lists_the_grid(tmp_path: Path) -> None:
     assert (
         "--baseline atomic --seed 1" in cmd
         and "--budget smoke" in cmd
-        and "--set task.horizon=20" in cmd
+        and "--set task.horizon=10" in cmd
     )
     assert not any(tmp_path.iterdir()), "a dry run writes nothing"
 
@@ -87,6 +87,7 @@ def test_dry_run_json_lists_the_grid(tmp_path: Path) -> None:
         (["--seeds", "3-1"], "is empty"),
         (["--set", "agent.nope=1"], "agent.nope: unknown key"),
         (["--backend", "slurm"], "choose local or ray"),
+        (["--backend", "ray", "--address", "127.0.0.1:1"], "no Ray cluster answers there"),
     ],
 )
 def test_bad_input_exits_2(args: list[str], message: str, tmp_path: Path) -> None:

@@ -12,7 +12,7 @@ from rich.table import Table
 
 from maple_cli.cli.common import OK, RUNTIME_ERROR, emit_json, fail, stdout
 from maple_cli.spec.loader import SpecError
-from maple_cli.sweep import GridError, Options, describe, discover_specs, expand, plan
+from maple_cli.sweep import BackendError, GridError, Options, describe, discover_specs, expand, plan
 from maple_cli.sweep import run as run_sweep
 
 stderr = Console(stderr=True, highlight=False, soft_wrap=True)
@@ -78,7 +78,10 @@ def sweep(
         else:
             _print_listing(listing)
         raise typer.Exit(OK)
-    manifest = run_sweep(grid, opts, console=stderr, command=["maple", "sweep", *sys.argv[1:]])
+    try:
+        manifest = run_sweep(grid, opts, console=stderr, command=["maple", "sweep", *sys.argv[1:]])
+    except BackendError as exc:
+        fail([str(exc)])
     keys = [item.key for item in grid.items]
     entries = [manifest.entry(k) for k in keys]
     bad = [e for e in entries if e["state"] != "done"]

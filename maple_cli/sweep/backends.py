@@ -10,6 +10,7 @@ import contextlib
 import os
 import queue
 import signal
+import socket
 import subprocess
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -21,6 +22,10 @@ from maple_cli.sweep.job import Job, as_dict, execute
 Event = tuple[str, str, Any]
 
 
+class BackendError(RuntimeError):
+    """The backend cannot run the grid (no cluster at the address, no GPU for cuda runs)."""
+
+
 class LocalBackend:
     """N workers; each keeps one `maple run` child process going at a time.
 
@@ -29,6 +34,8 @@ class LocalBackend:
     """
 
     name = "local"
+    gpus = 0.0
+    """Local runs share whatever GPU they see; nothing is reserved."""
 
     def __init__(self, workers: int):
         self.workers = workers
@@ -78,6 +85,20 @@ class LocalBackend:
         self._pool.shutdown(wait=True, cancel_futures=True)
 
 
+def _check_reachable(address: str) -> None:
+    """Fail fast on a host:port nobody listens on (ray.init would retry for minutes)."""
+    host, sep, port = address.rpartition(":")
+    if address == "auto" or "://" in address or not sep or not port.isdigit():
+        return
+    try:
+        socket.create_connection((host, int(port)), timeout=5).close()
+    except OSError as exc:
+        raise BackendError(
+            f"--address {address}: no Ray cluster answers there ({exc}); start one with "
+            f"`ray start --head` or fix the address"
+        ) from None
+
+
 def _ray_execute(job: dict[str, Any]) -> dict[str, Any]:
     return execute(job)
 
@@ -104,9 +125,20 @@ class RayBackend:
             "logging_level": "warning",
         }
         if address:
-            ray.init(address=address, **kwargs)
-        else:
-            ray.init(num_cpus=workers or os.cpu_count(), **kwargs)
+            _check_reachable(address)
+        try:
+            if address:
+                ray.init(address=address, **kwargs)
+            else:
+                ray.init(num_cpus=workers or os.cpu_count(), **kwargs)
+        except Exception as exc:  # ConnectionError, timeouts, bad addresses: one line
+            where = (
+                f"--address {address}: cannot join a Ray cluster"
+                if address
+                else ("cannot start a local Ray")
+            )
+            raise BackendError(f"{where} ({str(exc).splitlines()[0]})") from None
+        self.gpus = float(ray.cluster_resources().get("GPU", 0))
         self._remote = ray.remote(max_retries=0)(_ray_execute)
         self._refs: dict[Any, Job] = {}
         self._seen_start: set[str] = set()

@@ -18,7 +18,7 @@ from rich.progress_bar import ProgressBar
 from rich.table import Table
 from rich.text import Text
 
-from maple_cli.sweep.backends import LocalBackend, RayBackend
+from maple_cli.sweep.backends import BackendError, LocalBackend, RayBackend
 from maple_cli.sweep.grid import Grid, RunItem
 from maple_cli.sweep.job import RUN_COMMAND, make_job, read_run_json, run_status
 from maple_cli.sweep.manifest import Manifest, log_path, now
@@ -190,44 +190,65 @@ class View:
         return Group(head, bar, rows)
 
 
+def _gpus(item: RunItem, opts: Options, backend: LocalBackend | RayBackend) -> float:
+    """GPUs a run holds: cuda specs always, auto ones where the cluster has GPUs.
+
+    Ray hides the GPUs from a task that holds none, so an `auto` run without a share
+    would train on the CPU of a GPU node.
+    """
+    if item.device == "cuda" or (item.device == "auto" and backend.gpus > 0):
+        return opts.gpus_per_run
+    return 0.0
+
+
 def make_backend(opts: Options) -> LocalBackend | RayBackend:
     if opts.backend == "ray":
         return RayBackend(opts.address, opts.workers if not opts.address else None)
     return LocalBackend(opts.workers)
 
 
+def _start_backend(opts: Options, todo: list[Step]) -> LocalBackend | RayBackend:
+    backend = make_backend(opts)
+    cuda = [s.item.key for s in todo if s.item.device == "cuda"]
+    if cuda and opts.backend == "ray" and backend.gpus == 0:
+        backend.close()
+        raise BackendError(
+            f"{cuda[0]} (and {len(cuda) - 1} more) asks for device: cuda but the Ray cluster "
+            f"has no GPU; add --set device=cpu or join a cluster with GPUs"
+        )
+    return backend
+
+
+def _initial_state(manifest: Manifest, step: Step, runs_dir: Path) -> None:
+    key = step.item.key
+    if step.action == "skip":
+        doc = read_run_json(runs_dir / step.item.run_dir) or {}
+        finished = manifest.entry(key).get("finished") or doc.get("updated")
+        manifest.set(key, state="done", error=None, finished=finished)
+    elif step.action == "block":
+        state = "running" if "already running" in step.reason else "failed"
+        manifest.set(key, state=state, error=step.reason)
+    else:
+        manifest.set(
+            key,
+            state="pending",
+            error=None,
+            started=None,
+            finished=None,
+            wall_s=None,
+            returncode=None,
+        )
+
+
 def run(grid: Grid, opts: Options, *, console: Console, command: list[str]) -> Manifest:
     """Run the grid to its end (or to Ctrl-C); the manifest holds every cell's outcome."""
     steps = plan(grid, opts.runs_dir, opts.resume)
+    todo = [s for s in steps if s.action in ("run", "resume")]
+    backend = _start_backend(opts, todo) if todo else None
     manifest = Manifest(opts.runs_dir, grid, backend=opts.backend, command=command)
     for step in steps:
-        key = step.item.key
-        if step.action == "skip":
-            doc = read_run_json(opts.runs_dir / step.item.run_dir) or {}
-            manifest.set(
-                key,
-                state="done",
-                error=None,
-                finished=manifest.entry(key).get("finished") or doc.get("updated"),
-            )
-        elif step.action == "block":
-            manifest.set(
-                key,
-                state="running" if "already running" in step.reason else "failed",
-                error=step.reason,
-            )
-        else:
-            manifest.set(
-                key,
-                state="pending",
-                error=None,
-                started=None,
-                finished=None,
-                wall_s=None,
-                returncode=None,
-            )
+        _initial_state(manifest, step, opts.runs_dir)
     manifest.save()
-    todo = [s for s in steps if s.action in ("run", "resume")]
     keys = [s.item.key for s in steps]
     skipped = sum(s.action == "skip" for s in steps)
     if skipped:
@@ -235,9 +256,8 @@ def run(grid: Grid, opts: Options, *, console: Console, command: list[str]) -> M
     for s in steps:
         if s.action == "block":
             console.print(f"[yellow]sweep: {s.item.key}: {s.reason}[/]")
-    if not todo:
+    if backend is None:
         return manifest
-    backend = make_backend(opts)
     view = View(manifest, keys, [s.item.key for s in todo], opts.workers, opts.runs_dir)
     open_keys = set()
     try:
@@ -252,7 +272,7 @@ def run(grid: Grid, opts: Options, *, console: Console, command: list[str]) -> M
                 threads=max(1, int(opts.cpus_per_run)),
                 run_command=opts.run_command,
             )
-            gpus = opts.gpus_per_run if s.item.device == "cuda" else 0.0
+            gpus = _gpus(s.item, opts, backend)
             backend.submit(job, num_cpus=opts.cpus_per_run, num_gpus=gpus)
             open_keys.add(s.item.key)
         with Live(view, console=console, refresh_per_second=2, transient=False):
