@@ -366,6 +366,7 @@ class Runner:
             if self._stop and not last:
                 self._save()
                 return False
+        self._report("done")
         return True
 
     def _train(self) -> bool:
@@ -469,7 +470,12 @@ class Runner:
                 sim_time=c["sim_steps"] * dt_sim,
             )
         c["train_episodes" if train else "eval_episodes"] += 1
-        self._report("warmup" if c["warmup_steps"] < self.spec.train.warmup_steps else mode)
+        if not train:
+            self._report("eval")
+        elif c["warmup_steps"] < self.spec.train.warmup_steps:
+            self._report("warmup")
+        else:
+            self._report("explore")
         return res
 
     def _norm(self, task_reward: float) -> float:
@@ -522,7 +528,7 @@ class Runner:
                     "wall_s": row["wall_s"],
                 },
             )
-        self._report("eval")
+        self._report("evaluated")
 
     # ----------------------------------------------------------------------------- progress
     def _remaining_s(self) -> float:

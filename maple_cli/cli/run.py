@@ -32,7 +32,7 @@ class _Bar:
         if not enabled or self.lines:
             return
         self.progress = Progress(
-            TextColumn("[bold]{task.fields[phase]:<6}"),
+            TextColumn("[bold]{task.fields[phase]:<9}"),
             BarColumn(),
             MofNCompleteColumn(),
             TextColumn("steps  epoch {task.fields[epoch]}"),
@@ -61,7 +61,7 @@ class _Bar:
         success = p["last_success"]
         ups = p["updates_per_s"]
         if self.lines:
-            if p["epoch"] != self._last_epoch or p["phase"] == "eval":
+            if p["epoch"] != self._last_epoch or p["phase"] == "evaluated":
                 self._last_epoch = p["epoch"]
                 typer.echo(
                     f"{p['phase']} epoch {p['epoch']}/{p['epochs']} steps {p['atomic_steps']}"
