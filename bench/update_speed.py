@@ -31,7 +31,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from maple_cli.agents import make_agent
+from maple_cli.agents import ReplayBuffer, make_agent
 from maple_cli.spec.schema import AgentSpec
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -184,26 +184,29 @@ class ReferencePattern:
 
 
 # ------------------------------------------------------------------ timing
-def mm_rate(n: int = 4096, reps: int = 6) -> float:
-    """Best fp32 GEMM rate (FLOP/s) of torch.mm on n x n matrices."""
+def mm_rate(n: int = 4096, reps: int = 6) -> tuple[float, float, float]:
+    """fp32 torch.mm rate on n x n matrices (FLOP/s): best single product, sustained over
+    all `reps`, and per CPU-second of this process (robust to other processes' load)."""
     a, b = torch.randn(n, n), torch.randn(n, n)
     a @ b
     best = 0.0
+    t0, c0 = time.perf_counter(), time.process_time()
     for _ in range(reps):
         t = time.perf_counter()
         a @ b
         best = max(best, 2 * n**3 / (time.perf_counter() - t))
-    return best
+    flops = reps * 2 * n**3
+    return best, flops / (time.perf_counter() - t0), flops / (time.process_time() - c0)
 
 
-def rate(update, batch: dict[str, torch.Tensor], seconds: float) -> float:
-    """Updates per second over at least `seconds` (and at least 3 updates)."""
+def rate(update, batch: dict[str, torch.Tensor], seconds: float) -> tuple[float, float]:
+    """Updates per second of wall time and per CPU-second, over at least `seconds`."""
     update(batch)
-    n, t0 = 0, time.perf_counter()
+    n, t0, c0 = 0, time.perf_counter(), time.process_time()
     while n < 3 or time.perf_counter() - t0 < seconds:
         update(batch)
         n += 1
-    return n / (time.perf_counter() - t0)
+    return n / (time.perf_counter() - t0), n / (time.process_time() - c0)
 
 
 def main() -> None:
@@ -239,14 +242,26 @@ def main() -> None:
     load_before = os.getloadavg()
     rows = []
     for r in range(args.rounds):
-        mm = mm_rate()
-        ours = rate(lambda bt: agent.update(bt, 1000), batch, args.seconds)
-        theirs = rate(ref.update, batch, args.seconds)
-        rows.append({"round": r, "mm_gflops": mm / 1e9, "ours_ups": ours, "ref_ups": theirs})
+        mm_best, mm_sus, mm_cpu = mm_rate()
+        ours, ours_cpu = rate(lambda bt: agent.update(bt, 1000), batch, args.seconds)
+        theirs, theirs_cpu = rate(ref.update, batch, args.seconds)
+        rows.append(
+            {
+                "round": r,
+                "mm_gflops": mm_best / 1e9,
+                "mm_gflops_sustained": mm_sus / 1e9,
+                "mm_gflops_per_cpu_s": mm_cpu / 1e9,
+                "ours_ups": ours,
+                "ref_ups": theirs,
+                "ours_ups_per_cpu_s": ours_cpu,
+                "ref_ups_per_cpu_s": theirs_cpu,
+            }
+        )
         print(
-            f"round {r}: mm {mm / 1e9:6.1f} GFLOP/s | ours {ours:6.2f} upd/s "
+            f"round {r}: mm {mm_best / 1e9:6.1f} GFLOP/s | ours {ours:6.2f} upd/s "
             f"({f_ours * ours / 1e9:6.1f} GFLOP/s) | reference {theirs:6.2f} upd/s | "
-            f"x{ours / theirs:4.2f}",
+            f"x{ours / theirs:4.2f} | per CPU-s: mm {mm_cpu / 1e9:6.1f} GFLOP, ours "
+            f"{ours_cpu:5.2f} upd ({f_ours * ours_cpu / 1e9:5.1f} GFLOP), ref {theirs_cpu:5.2f}",
             flush=True,
         )
     load_after = os.getloadavg()
@@ -271,6 +286,12 @@ def main() -> None:
         "ours_gflops": f_ours * med["ours_ups"] / 1e9,
         "reference_gflops": f_ref * med["ref_ups"] / 1e9,
         "ours_fraction_of_mm": f_ours * med["ours_ups"] / 1e9 / med["mm_gflops"],
+        "speedup_per_cpu_s": med["ours_ups_per_cpu_s"] / med["ref_ups_per_cpu_s"],
+        "ours_fraction_of_mm_per_cpu_s": f_ours
+        * med["ours_ups_per_cpu_s"]
+        / 1e9
+        / med["mm_gflops_per_cpu_s"],
+        "replay_buffer_nbytes_1e6": ReplayBuffer(1_000_000, o, d, spec.max_calls).nbytes,
     }
     print(json.dumps({key: v for key, v in result.items() if key != "rounds"}, indent=1))
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -16,6 +16,15 @@ from maple_cli.spec.schema import AgentSpec, ExperimentSpec
 CPU = torch.device("cpu")
 
 
+@pytest.fixture(autouse=True)
+def _one_torch_thread():
+    """Small networks: one thread is fastest on the shared 2 cores; restore it after."""
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
 def _spec(method: str = "maple", **kw) -> AgentSpec:
     base = {
         "method": method, "hidden_sizes": [64, 64], "lr": 1e-3, "batch_size": 128, "tau": 0.01,
@@ -60,7 +69,6 @@ def _eval(agent: Agent, env, episodes: int = 100) -> float:
 
 
 def test_maple_reaches_the_optimum_on_the_toy_pamdp() -> None:
-    torch.set_num_threads(1)
     env = ToyPAMDP(seed=0)
     agent = make_agent(env.obs_dim, env.param_dims, _spec(), device=CPU, seed=0)
     assert _eval(agent, env, 50) < 0.2  # an untrained agent does not hit
@@ -70,7 +78,6 @@ def test_maple_reaches_the_optimum_on_the_toy_pamdp() -> None:
 
 @pytest.mark.parametrize("method", ["flat", "open_loop"])
 def test_baseline_variants_train(method: str) -> None:
-    torch.set_num_threads(1)
     env = ToyPAMDP(seed=1)
     agent = make_agent(env.obs_dim, env.param_dims, _spec(method), device=CPU, seed=0)
     assert agent.heads.n == (1 if method == "flat" else 2)
@@ -101,7 +108,6 @@ class OnlyHit(ToyPAMDP):
 
 
 def test_single_primitive_is_plain_sac() -> None:
-    torch.set_num_threads(1)
     env = OnlyHit(seed=2)
     agent = make_agent(env.obs_dim, env.param_dims, _spec(), device=CPU, seed=0)
     assert agent.task is None

@@ -19,6 +19,15 @@ from maple_cli.spec.schema import AgentSpec
 OBS, B = 3, 6
 
 
+@pytest.fixture(autouse=True)
+def _one_torch_thread():
+    """Small networks: one thread is fastest on the shared 2 cores; restore it after."""
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
 def _mlp(ws: list[np.ndarray], bs: list[np.ndarray], x: np.ndarray) -> np.ndarray:
     for i, (w, b) in enumerate(zip(ws, bs, strict=True)):
         x = x @ w + b
