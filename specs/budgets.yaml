@@ -19,10 +19,17 @@ budgets:
       Sized for a laptop CPU (2 cores, one torch thread): 128x128 networks, batch 256,
       learning rate 3e-4 and Polyak rate 5e-3 (the paper's 3e-5 and 1e-3 need far more
       updates), 1 gradient step per 6 atomic steps (paper: 1 per 3), a 3000-step warm-up,
-      the high-entropy phase for the first 10 of 40 epochs (paper: 200 of 1000).
-      64.5k atomic steps in all.
+      the high-entropy phase for the first 10 of 40 epochs (paper: 200 of 1000), and
+      agent.reward_scale 0.1 (see below). 63k atomic steps in all.
+    # Why reward_scale 0.1: the affordance penalty (up to 15 per call) makes the task policy
+    # collapse onto the unpenalised primitives (atomic, release) within the first epoch. In
+    # the paper's schedule the temperature has 200k gradient steps to climb (log alpha moves
+    # about lr per Adam step) to the level that holds the high-entropy target against the
+    # penalty; here it has 2.5k. Scaling the critic's reward by 0.1 is the same as starting
+    # both temperatures 10x higher. Measured without it: bench/results/learn_lift_v1.json.
     overrides:
       agent:
+        reward_scale: 0.1
         hidden_sizes: [128, 128]
         batch_size: 256
         buffer_size: 200000
