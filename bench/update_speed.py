@@ -296,6 +296,36 @@ def main() -> None:
     print(json.dumps({key: v for key, v in result.items() if key != "rounds"}, indent=1))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=1) + "\n")
+    args.out.with_suffix(".md").write_text(summary(result))
+
+
+def summary(r: dict) -> str:
+    """The result as a short Markdown table (written next to the JSON)."""
+    s = r["sizes"]
+    lines = [
+        f"# Update speed: batch {s['batch']}, obs {s['obs']}, k {s['k']}, d {s['d']}, "
+        f"hidden {s['hidden']}, {r['threads']} thread(s), torch {r['torch']}",
+        "",
+        f"Load average before / after: {r['load_avg_before'][0]:.2f} / "
+        f"{r['load_avg_after'][0]:.2f} (1 min).",
+        "",
+        "| | ours | reference pattern |",
+        "|---|---|---|",
+        f"| GFLOP per update (GEMMs, fwd + bwd) | {r['flops_per_update_ours'] / 1e9:.2f} | "
+        f"{r['flops_per_update_reference'] / 1e9:.2f} |",
+        f"| updates/s (wall, median of rounds) | {r['ours_updates_per_s']:.2f} | "
+        f"{r['reference_updates_per_s']:.2f} |",
+        f"| achieved GFLOP/s | {r['ours_gflops']:.1f} | {r['reference_gflops']:.1f} |",
+        "",
+        f"Speed-up (median of per-round ratios): {r['speedup_median']:.2f}x; per CPU-second: "
+        f"{r['speedup_per_cpu_s']:.2f}x.",
+        f"torch.mm 4096 rate: {r['mm_gflops_median']:.1f} GFLOP/s (median of per-round best); "
+        f"ours reaches {100 * r['ours_fraction_of_mm']:.0f}% of it "
+        f"({100 * r['ours_fraction_of_mm_per_cpu_s']:.0f}% per CPU-second).",
+        f"Replay buffer, 1e6 calls at these sizes: {r['replay_buffer_nbytes_1e6'] / 1e6:.0f} MB.",
+        "",
+    ]
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":
