@@ -95,6 +95,19 @@ def test_push_group_with_empty_keypoints_scores_zero(lift) -> None:
     assert reward == pytest.approx(info["task_reward"] - 15.0)
 
 
+def test_a_call_that_overruns_the_budget_is_discarded_and_ends_the_episode(lift) -> None:
+    lift.reset(2)
+    hold = np.zeros(lift.max_param_dim)
+    for _ in range(lift.horizon - 2):
+        _, _, done, info = lift.step(0, hold)
+        assert not done and not info["discard"]
+    assert info["steps_used"] == lift.horizon - 2
+    far = np.array([1.0, 1.0, 1.0, 0, 0, 0, 0])
+    _, _, done, info = lift.step(1, far)  # a long reach: executed in full
+    assert info["atomic_steps"] > 2 and done and info["discard"]
+    assert info["steps_used"] == lift.horizon - 2 + info["atomic_steps"]
+
+
 def test_episode_budget_rule(lift) -> None:
     """Calls run to the horizon; the one that passes it is executed, discarded, and ends it."""
     lift.reset(0)
@@ -115,3 +128,26 @@ def test_episode_budget_rule(lift) -> None:
     assert used >= lift.horizon
     with pytest.raises(RuntimeError):
         lift.step(0, np.zeros(lift.max_param_dim))
+
+
+TASKS = ["lift", "stack", "door", "pick_place_can", "nut_assembly", "wipe"]
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_task_constructs_resets_by_seed_and_steps(task: str) -> None:
+    env = build_env(load_spec(ROOT / f"specs/{task}.yaml"))
+    try:
+        a = env.reset(7)
+        pts = {k: v.copy() for k, v in env.points().items()}
+        assert set(pts) >= set(env.env.point_names) - {"unwiped_nearest"}
+        _, _, _, info = env.step(0, np.full(env.max_param_dim, 0.5))
+        assert set(info) == INFO_KEYS and info["atomic_steps"] == 1
+        b = env.reset(7)
+        np.testing.assert_array_equal(a, b)
+        for k, v in env.points().items():
+            np.testing.assert_array_equal(v, pts[k])
+        assert a.shape == (env.obs_dim,) and np.isfinite(a).all()
+        assert env.max_param_dim == max(env.param_dims)
+        assert not env.task_success()
+    finally:
+        env.close()

@@ -52,7 +52,14 @@ def test_rollout_cli_subprocess_json() -> None:
 
 @pytest.mark.parametrize(
     ("task", "episodes"),
-    [("lift", 2), ("stack", 1), ("pick_place_can", 1), ("nut_assembly", 1)],
+    [
+        ("lift", 2),
+        ("stack", 1),
+        ("pick_place_can", 1),
+        ("nut_assembly", 1),
+        ("door", 1),
+        ("wipe", 1),
+    ],
 )
 def test_plan_succeeds(task: str, episodes: int) -> None:
     env = build_env(load_spec(ROOT / f"specs/{task}.yaml"))
@@ -60,6 +67,8 @@ def test_plan_succeeds(task: str, episodes: int) -> None:
     out = summarize(run_plan(env, plan, episodes, seed=1))
     env.close()
     assert out["success_rate"] >= 0.5, out
+    if task == "wipe":
+        assert out["wiped_fraction_mean"] >= 0.6
     for ep in out["episodes"]:
         assert (
             ep["sketch"]
