@@ -209,6 +209,29 @@ def rate(update, batch: dict[str, torch.Tensor], seconds: float) -> tuple[float,
     return n / (time.perf_counter() - t0), n / (time.process_time() - c0)
 
 
+GEMM_OPS = {"aten::mm", "aten::bmm", "aten::baddbmm", "aten::addmm", "aten::matmul"}
+
+
+def gemm_share(update, batch: dict[str, torch.Tensor], n: int = 5) -> dict[str, float]:
+    """Share of the update's operator time spent in GEMMs, and the top other operators."""
+    from torch.profiler import ProfilerActivity, profile
+
+    update(batch)
+    with profile(activities=[ProfilerActivity.CPU]) as prof:
+        for _ in range(n):
+            update(batch)
+    events = prof.key_averages()
+    total = sum(e.self_cpu_time_total for e in events)
+    gemm = sum(e.self_cpu_time_total for e in events if e.key in GEMM_OPS)
+    others = sorted(
+        (e for e in events if e.key not in GEMM_OPS), key=lambda e: -e.self_cpu_time_total
+    )
+    return {
+        "gemm_share": gemm / total,
+        "top_other_ops": {e.key: e.self_cpu_time_total / total for e in others[:6]},
+    }
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--batch", type=int, default=1024)
@@ -220,6 +243,7 @@ def main() -> None:
     p.add_argument("--rounds", type=int, default=5)
     p.add_argument("--seconds", type=float, default=4.0, help="per implementation per round")
     p.add_argument("--out", type=Path, default=RESULTS / "update_speed.json")
+    p.add_argument("--profile", action="store_true", help="also break ours down by operator")
     args = p.parse_args()
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
@@ -293,6 +317,8 @@ def main() -> None:
         / med["mm_gflops_per_cpu_s"],
         "replay_buffer_nbytes_1e6": ReplayBuffer(1_000_000, o, d, spec.max_calls).nbytes,
     }
+    if args.profile:
+        result["ours_profile"] = gemm_share(lambda bt: agent.update(bt, 1000), batch)
     print(json.dumps({key: v for key, v in result.items() if key != "rounds"}, indent=1))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=1) + "\n")
@@ -325,6 +351,14 @@ def summary(r: dict) -> str:
         f"Replay buffer, 1e6 calls at these sizes: {r['replay_buffer_nbytes_1e6'] / 1e6:.0f} MB.",
         "",
     ]
+    if "ours_profile" in r:
+        prof = r["ours_profile"]
+        top = ", ".join(f"{k} {100 * v:.0f}%" for k, v in prof["top_other_ops"].items())
+        lines += [
+            f"Operator time of our update: GEMMs {100 * prof['gemm_share']:.0f}%; "
+            f"largest others: {top}.",
+            "",
+        ]
     return "\n".join(lines)
 
 
