@@ -7,6 +7,8 @@ or a failed one is continued with `--resume` only when the user asks for it, bec
 
 from __future__ import annotations
 
+import signal
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -54,7 +56,7 @@ def plan(grid: Grid, runs_dir: Path, resume: bool) -> list[Step]:
             steps.append(Step(item, "skip", "finished earlier"))
         elif status == "running":
             steps.append(Step(item, "block", f"already running (pid {pid}) outside this sweep"))
-        elif status in ("killed", "failed") and resume:
+        elif status in ("killed", "failed", "stopped") and resume:
             steps.append(Step(item, "resume", f"{status} earlier; resuming from its checkpoint"))
         elif status == "killed":
             gone = f"pid {pid} is gone" if pid else "it left no run.json"
@@ -64,6 +66,10 @@ def plan(grid: Grid, runs_dir: Path, resume: bool) -> list[Step]:
                     "block",
                     f"killed earlier ({gone}); pass --resume to continue it from its checkpoint",
                 )
+            )
+        elif status == "stopped":
+            steps.append(
+                Step(item, "block", "stopped at a checkpoint earlier; pass --resume to continue it")
             )
         elif status == "failed":
             err = (doc or {}).get("error") or "no error recorded"
@@ -207,6 +213,17 @@ def make_backend(opts: Options) -> LocalBackend | RayBackend:
     return LocalBackend(opts.workers)
 
 
+def _term_as_interrupt() -> Any:
+    """SIGTERM (a scheduler's stop) stops the sweep like Ctrl-C: runs checkpoint first."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def handler(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    return signal.signal(signal.SIGTERM, handler)
+
+
 def _start_backend(opts: Options, todo: list[Step]) -> LocalBackend | RayBackend:
     backend = make_backend(opts)
     cuda = [s.item.key for s in todo if s.item.device == "cuda"]
@@ -260,6 +277,7 @@ def run(grid: Grid, opts: Options, *, console: Console, command: list[str]) -> M
         return manifest
     view = View(manifest, keys, [s.item.key for s in todo], opts.workers, opts.runs_dir)
     open_keys = set()
+    old_term = _term_as_interrupt()
     try:
         for s in todo:
             job = make_job(
@@ -284,7 +302,7 @@ def run(grid: Grid, opts: Options, *, console: Console, command: list[str]) -> M
         console.print("[yellow]sweep: interrupted; stopping the running runs[/]")
         backend.cancel()
         for key in open_keys:
-            if manifest.entry(key)["state"] in ("running", "pending"):
+            if manifest.entry(key)["state"] == "running":
                 manifest.set(
                     key,
                     state="failed",
@@ -295,6 +313,8 @@ def run(grid: Grid, opts: Options, *, console: Console, command: list[str]) -> M
     finally:
         manifest.save()
         backend.close()
+        if old_term is not None:
+            signal.signal(signal.SIGTERM, old_term)
     return manifest
 
 

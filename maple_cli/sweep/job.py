@@ -84,7 +84,7 @@ def pid_alive(pid: Any) -> bool:
 
 def run_status(run_dir: Path) -> tuple[str, dict[str, Any] | None]:
     """absent | done | failed | running (its process alive) | killed (status running, pid
-    dead); a folder with files but no run.json counts as killed (it died at start)."""
+    dead) | stopped (stopped at a checkpoint); files without run.json count as killed."""
     doc = read_run_json(run_dir)
     if doc is None:
         partial = run_dir.is_dir() and any(run_dir.iterdir())
@@ -94,7 +94,7 @@ def run_status(run_dir: Path) -> tuple[str, dict[str, Any] | None]:
         return ("running" if pid_alive(doc.get("pid")) else "killed"), doc
     if status in ("done", "failed"):
         return status, doc
-    return "absent", doc
+    return "stopped", doc  # "stopped" (Ctrl-C, checkpoint written) or unknown: resumable
 
 
 try:
@@ -134,7 +134,7 @@ def execute(
     cmd = [sys.executable, *job.argv]
     started = time.time()
     host = socket.gethostname()
-    with log.open("w") as out:
+    with log.open("a") as out:  # a resumed run keeps its earlier output above
         out.write(f"# {time.strftime('%Y-%m-%dT%H:%M:%S')} on {host}: {' '.join(cmd)}\n")
         out.flush()
         try:
