@@ -184,3 +184,38 @@ def test_ray_sweep_on_a_real_local_cluster(ray_cluster: str, tmp_path: Path) -> 
     for key, e in manifest(runs).items():
         assert e["state"] == "done" and e["host"], e
         assert run_json(runs, key)["status"] == "done"
+
+
+def test_plan_decides_from_the_run_folders(tmp_path: Path) -> None:
+    """The decision table on hand-written run folders: the states `maple run` leaves."""
+    from maple_cli.sweep import expand, plan
+
+    grid = expand([Path(LIFT)], "maple", "0-6")
+    dead = subprocess.Popen(["true"])
+    dead.wait()
+    states = {
+        0: {"status": "done"},
+        1: {"status": "running", "pid": os.getpid()},
+        2: {"status": "running", "pid": dead.pid},
+        3: {"status": "stopped", "pid": dead.pid},
+        4: {"status": "failed", "error": "boom"},
+        5: None,  # files but no run.json: died at start
+        6: "absent",
+    }
+    for seed, doc in states.items():
+        folder = tmp_path / f"lift/maple/seed_{seed}"
+        if doc == "absent":
+            continue
+        folder.mkdir(parents=True)
+        if doc is None:
+            (folder / "spec.yaml").write_text("name: lift\n")
+        else:
+            (folder / "run.json").write_text(json.dumps(doc))
+    got = {s.item.seed: (s.action, s.reason) for s in plan(grid, tmp_path, resume=False)}
+    assert [got[i][0] for i in range(7)] == ["skip", "block", "block", "block", "block",
+                                             "block", "run"]  # fmt: skip
+    assert "already running" in got[1][1] and "pass --resume" in got[2][1]
+    assert "boom" in got[4][1]
+    resumed = {s.item.seed: s.action for s in plan(grid, tmp_path, resume=True)}
+    assert [resumed[i] for i in range(7)] == ["skip", "block", "resume", "resume", "resume",
+                                              "resume", "run"]  # fmt: skip

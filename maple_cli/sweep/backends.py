@@ -107,14 +107,14 @@ class RayBackend:
     """Each job a Ray task holding its CPUs (and GPU) while its `maple run` child runs.
 
     With an address (`auto` or host:port) it joins that cluster; without one it starts a
-    local Ray with `workers` CPUs and shuts it down at the end. A task's run folder and log
+    local Ray with `num_cpus` CPUs and shuts it down at the end. A task's run folder and log
     are written on the node that runs it: the runs folder must be on a filesystem shared
     by the nodes at the same path (see the README).
     """
 
     name = "ray"
 
-    def __init__(self, address: str | None, workers: int | None):
+    def __init__(self, address: str | None, num_cpus: int | None):
         import ray
 
         self.ray = ray
@@ -130,7 +130,7 @@ class RayBackend:
             if address:
                 ray.init(address=address, **kwargs)
             else:
-                ray.init(num_cpus=workers or os.cpu_count(), **kwargs)
+                ray.init(num_cpus=num_cpus or os.cpu_count(), **kwargs)
         except Exception as exc:  # ConnectionError, timeouts, bad addresses: one line
             where = (
                 f"--address {address}: cannot join a Ray cluster"

@@ -7,6 +7,7 @@ or a failed one is continued with `--resume` only when the user asks for it, bec
 
 from __future__ import annotations
 
+import math
 import signal
 import threading
 import time
@@ -209,7 +210,8 @@ def _gpus(item: RunItem, opts: Options, backend: LocalBackend | RayBackend) -> f
 
 def make_backend(opts: Options) -> LocalBackend | RayBackend:
     if opts.backend == "ray":
-        return RayBackend(opts.address, opts.workers if not opts.address else None)
+        cpus = math.ceil(opts.workers * opts.cpus_per_run)  # a local Ray: `workers` runs at once
+        return RayBackend(opts.address, None if opts.address else cpus)
     return LocalBackend(opts.workers)
 
 
