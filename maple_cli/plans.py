@@ -38,15 +38,28 @@ class PlanError(SpecError):
 
 def _grip_yaw_factory(yaw_range: tuple[float, float]):
     lo, hi = yaw_range
+    mid = 0.5 * (lo + hi)
 
-    def grip_yaw(world_yaw: float, period: float = math.pi) -> float:
-        """Gripper yaw (Rx(pi) Rz(c) convention, c = -world yaw) that aligns with an object
-        of yaw `world_yaw` and symmetry `period`, chosen inside the yaw range, nearest its
-        middle (the reset pose)."""
-        mid = 0.5 * (lo + hi)
-        c = -float(world_yaw)
-        c = mid + ((c - mid + 0.5 * period) % period) - 0.5 * period
-        return float(min(max(c, lo), hi))
+    def grip_yaw(world_yaw: float, period: float = math.pi, avoid: Any = None) -> float:
+        """Gripper yaw (Rx(pi) Rz(c) convention, c = -world yaw) aligned with an object of yaw
+        `world_yaw` and symmetry `period`, inside the yaw range. Among the aligned choices it
+        takes the one nearest the range's middle (the reset pose), or, given `avoid` (an xy
+        direction, e.g. toward a neighbouring object), the one whose fingers open most
+        across that direction, so that they do not strike the neighbour."""
+        c0 = -float(world_yaw)
+        c0 = mid + ((c0 - mid + 0.5 * period) % period) - 0.5 * period
+        cands = [c0 + k * period for k in range(-4, 5) if lo <= c0 + k * period <= hi]
+        if not cands:
+            return float(min(max(c0, lo), hi))
+        if avoid is None:
+            return float(min(cands, key=lambda c: abs(c - mid)))
+        d = np.asarray(avoid, dtype=float)[:2]
+        d = d / max(float(np.linalg.norm(d)), 1e-9)
+
+        def along(c: float) -> float:  # |cos| between the finger axis (site x) and `avoid`
+            return abs(math.cos(c) * d[0] - math.sin(c) * d[1])
+
+        return float(min(cands, key=lambda c: (round(along(c), 3), abs(c - mid))))
 
     return grip_yaw
 
