@@ -356,7 +356,7 @@ class Runner:
                 return False
             last = n == tr.epochs
             if n % spec.eval.every == 0 or last:
-                self._evaluate(final=last)
+                self._evaluate(final=last, epoch=n)
             c["epoch"] = n
             c["epoch_expl_steps"] = c["epoch_train_steps"] = 0
             if n % tr.checkpoint_every == 0 or last:
@@ -366,6 +366,10 @@ class Runner:
             if self._stop and not last:
                 self._save()
                 return False
+        if not (self.folder / "final.json").is_file():
+            # resumed with train.epochs at or below the epochs already done
+            self._evaluate(final=True, epoch=c["epoch"])
+            self._save()
         self._report("done")
         return True
 
@@ -483,7 +487,8 @@ class Runner:
         t = self.spec.task
         return 100.0 * task_reward / (t.horizon * t.reward_scale)
 
-    def _evaluate(self, final: bool) -> None:
+    def _evaluate(self, final: bool, epoch: int) -> None:
+        """Deterministic-policy episodes from fixed seeds; a metrics row (and final.json)."""
         spec, c = self.spec, self.c
         n = spec.eval.final_episodes if final else spec.eval.episodes
         results = [
@@ -493,7 +498,7 @@ class Runner:
         acc = c["since_eval"]
         ups = acc["updates"] / acc["train_s"] if acc["train_s"] > 0 else 0.0
         row = {
-            "epoch": c["epoch"] + 1,
+            "epoch": epoch,
             "atomic_steps": c["atomic_steps"],
             "wall_s": round(self._wall(), 3),
             "success_rate": float(np.mean([r.success for r in results])),
@@ -524,7 +529,7 @@ class Runner:
                     "atomic_steps": c["atomic_steps"],
                     "sketches": [r.sketch for r in results],
                     "successes": [r.success for r in results],
-                    "epoch": c["epoch"] + 1,
+                    "epoch": epoch,
                     "wall_s": row["wall_s"],
                 },
             )

@@ -283,3 +283,19 @@ def test_lift_maple_same_seed_same_metrics(lift_sim, tmp_path: Path) -> None:
     check_lift_run(a, rows_a, spec, tmp_path / "a")
     assert stable(rows_a) == stable(rows_b)
     assert a["sketches"] == b["sketches"] and a["reward_norm"] == b["reward_norm"]
+
+
+def test_resume_with_fewer_epochs_finishes_with_a_final_evaluation(tmp_path: Path) -> None:
+    spec = toy_spec(logging={"mcap": False})
+    holder: dict[str, Runner] = {}
+
+    def stop_late(p: dict) -> None:
+        if p["epoch"] >= 3:
+            holder["r"].request_stop()
+
+    holder["r"] = Runner(spec, tmp_path, env=ToyPAMDP(), progress=stop_late)
+    assert holder["r"].run() is None
+    shorter = spec.model_copy(update={"train": spec.train.model_copy(update={"epochs": 2})})
+    final = Runner(shorter, tmp_path, env=ToyPAMDP()).run(resume=True)
+    assert final is not None and final["episodes"] == 8 and final["epoch"] == 3
+    assert json.loads((tmp_path / "run.json").read_text())["status"] == "done"
