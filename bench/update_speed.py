@@ -27,12 +27,16 @@ import statistics
 import time
 from pathlib import Path
 
-import torch
-import torch.nn.functional as F
-from torch import nn
+# Sleeping, not spinning, OpenMP workers: with other processes on the same cores, spinning
+# threads made a 2-thread update 7x slower here. Export OMP_WAIT_POLICY=ACTIVE to compare.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-from maple_cli.agents import ReplayBuffer, make_agent
-from maple_cli.spec.schema import AgentSpec
+import torch  # noqa: E402
+import torch.nn.functional as F  # noqa: E402
+from torch import nn  # noqa: E402
+
+from maple_cli.agents import ReplayBuffer, make_agent  # noqa: E402
+from maple_cli.spec.schema import AgentSpec  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -295,6 +299,7 @@ def main() -> None:
     result = {
         "sizes": {"batch": b, "obs": o, "k": k, "d": d, "hidden": h},
         "threads": args.threads,
+        "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY"),
         "cpu": platform.processor() or platform.machine(),
         "torch": torch.__version__,
         "load_avg_before": load_before,
@@ -330,7 +335,8 @@ def summary(r: dict) -> str:
     s = r["sizes"]
     lines = [
         f"# Update speed: batch {s['batch']}, obs {s['obs']}, k {s['k']}, d {s['d']}, "
-        f"hidden {s['hidden']}, {r['threads']} thread(s), torch {r['torch']}",
+        f"hidden {s['hidden']}, {r['threads']} thread(s) (OMP_WAIT_POLICY "
+        f"{r['omp_wait_policy']}), torch {r['torch']}",
         "",
         f"Load average before / after: {r['load_avg_before'][0]:.2f} / "
         f"{r['load_avg_after'][0]:.2f} (1 min).",
