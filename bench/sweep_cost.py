@@ -7,8 +7,10 @@ parts an epoch is made of, with the engine's own pieces (build_env, make_agent,
 ReplayBuffer) at paper sizes, and scales them:
     epoch_s = (expl + warmup/epochs + eval_episodes * horizon / eval_every) * step_s
               + train_steps * update_s
-step_s: seconds per atomic step of exploration (policy act + primitive env step + store);
-update_s: seconds per gradient step (sample a batch of 1024 + agent.update).
+step_s: CPU seconds per atomic step of exploration (policy act + primitive env step +
+store); update_s: CPU seconds per gradient step (sample a batch of 1024 + agent.update).
+CPU time (one torch thread), not wall time, so that other load on a shared machine does
+not inflate the per-core cost; the wall times are recorded beside them.
 The estimate for the grid (tasks x 5 methods x 5 seeds) assumes every method costs what
 `maple` costs (atomic: same env steps, cheaper updates) and one run per core.
 
@@ -48,7 +50,7 @@ def measure(path: Path, steps: int, updates: int, device: torch.device) -> dict:
     buf = ReplayBuffer(100_000, env.obs_dim, env.max_param_dim, spec.agent.max_calls)
     rng = np.random.default_rng(0)
     done_steps, calls, obs = 0, 0, env.reset(seed=0)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     while done_steps < steps:
         a, x = agent.act(obs, calls, False)
         nxt, r, done, info = env.step(int(a), x)
@@ -58,19 +60,23 @@ def measure(path: Path, steps: int, updates: int, device: torch.device) -> dict:
         calls, obs = calls + 1, nxt
         if done:
             calls, obs = 0, env.reset(seed=int(rng.integers(2**31 - 1)))
-    step_s = (time.perf_counter() - t0) / done_steps
+    step_wall = (time.perf_counter() - t0) / done_steps
+    step_s = (time.process_time() - c0) / done_steps
     env.close()
     bs = spec.agent.batch_size
     for _ in range(3):  # allocator and thread-pool warm-up, not timed
         agent.update(buf.sample(bs, rng, device), 0)
     if device.type == "cuda":
         torch.cuda.synchronize()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for _ in range(updates):
         agent.update(buf.sample(bs, rng, device), 0)
     if device.type == "cuda":
         torch.cuda.synchronize()
-    update_s = (time.perf_counter() - t0) / updates
+    update_wall = (time.perf_counter() - t0) / updates
+    update_s = (time.process_time() - c0) / updates
+    if device.type == "cuda":  # the GPU's time is not this process's CPU time
+        update_s = update_wall
     tr, ev = spec.train, spec.eval
     env_steps = (
         tr.expl_steps_per_epoch
@@ -90,6 +96,8 @@ def measure(path: Path, steps: int, updates: int, device: torch.device) -> dict:
         "measured_updates": updates,
         "step_ms": round(1e3 * step_s, 2),
         "update_ms": round(1e3 * update_s, 1),
+        "step_wall_ms": round(1e3 * step_wall, 2),
+        "update_wall_ms": round(1e3 * update_wall, 1),
         "epochs": tr.epochs,
         "epoch_s": round(epoch_s, 1),
         "epoch_env_s": round(epoch_env_s, 1),
