@@ -168,7 +168,7 @@ def main() -> None:
             )
         ),
         "machine": {
-            "cpu": platform.processor() or platform.machine(),
+            "cpu": _cpu_name(),
             "cores": os.cpu_count(),
             "torch_threads": args.threads,
             "device": str(device),
