@@ -126,6 +126,7 @@ def test_local_sweep_then_skips_finished_then_resumes_killed(tmp_path: Path) -> 
     assert "8 of 8 runs finished earlier, skipped" in res.stderr
     assert {k: (runs / k / "run.json").stat().st_mtime_ns for k in KEYS} == stamps
     assert time.time() - t0 < first_s / 2
+    assert all(e["state"] == "done" and e["wall_s"] > 0 for e in manifest(runs).values())
 
     # A run killed mid-way leaves run.json at status running with a dead pid: blocked
     # without --resume (exit 1, named), continued with it.

@@ -17,6 +17,8 @@ from maple_cli.sweep.grid import Grid, RunItem
 
 MANIFEST = "sweep.json"
 STATES = ("pending", "running", "done", "failed")
+OUTCOME = ("state", "started", "finished", "wall_s", "returncode", "error", "host")
+"""Fields of an entry that a later sweep keeps (a skipped run keeps its timings)."""
 
 
 def now() -> str:
@@ -43,10 +45,8 @@ class Manifest:
         old = self._read_old()
         entries = {e["key"]: e for e in old.get("grid", []) if isinstance(e, dict) and "key" in e}
         for item in grid.items:
-            entries[item.key] = {
-                **entries.get(item.key, {}),
-                **self._new_entry(item),
-            }
+            kept = {k: v for k, v in entries.get(item.key, {}).items() if k in OUTCOME}
+            entries[item.key] = {**self._new_entry(item), **kept}
         self.doc: dict[str, Any] = {
             "version": 1,
             "created": old.get("created", now()),
