@@ -1,12 +1,16 @@
 """Atomic steps per second through the primitive layer vs bare robosuite env.step (Lift).
 
-Both run in one process on the same robosuite env, in interleaved blocks (so load from
-other processes hits both alike): `bare` calls env.step with a precomputed robosuite action;
-`atomic` makes one PAMDP call of the atomic primitive per step (the worst case: per-call
-work on every step); `reach` runs reach calls (lift-hover-lower, up to 15 steps each), the
-per-step cost inside a multi-step primitive. Writes bench/results/primitive_overhead.{json,md}.
+Both run in one process on the same robosuite env and the SAME physics: the layer's run
+records every robosuite action it sends, and the bare run replays those actions with plain
+env.step from the same seeded resets, so the two differ only by the layer's own work
+(interpreter, controller mapping, affordance, success checks, pose recording, observation
+vector). `atomic`: one PAMDP call of the atomic primitive per step (per-call work on every
+step: the worst case); `reach`: reach calls of up to 15 steps. Blocks alternate; timing is
+CPU seconds of this process (time.process_time), which load from other processes on a
+shared machine does not inflate. Resets are not timed. Writes
+bench/results/primitive_overhead.{json,md}.
 
-    .venv/bin/python bench/primitive_overhead.py [--steps 600] [--blocks 5]
+    .venv/bin/python bench/primitive_overhead.py [--steps 400] [--blocks 4]
 """
 
 from __future__ import annotations
@@ -25,86 +29,103 @@ from maple_cli.spec.loader import load_spec
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def bare(env, steps: int) -> float:
+def layer(env, index: int, steps: int, seed: int) -> tuple[float, float, list]:
+    """Run PAMDP calls for about `steps` atomic steps: CPU time of the calls, CPU time inside
+    robosuite's env.step during them, and the actions sent."""
+    rs, sent = env.env, []
+    step = rs.step
+    inner = [0.0]
+
+    def recording(action):
+        sent.append(action)
+        t = time.process_time()
+        out = step(action)
+        inner[0] += time.process_time() - t
+        return out
+
+    rs.step = recording
+    rng = np.random.default_rng(seed)
+    lo = -0.3 if index == 0 else -1.0
+    elapsed, done, episode = 0.0, 0, 0
+    try:
+        env.reset(seed)
+        sent.append(("reset", seed))
+        while done < steps:
+            if env.steps_used >= env.horizon:
+                episode += 1
+                env.reset(seed + episode)
+                sent.append(("reset", seed + episode))
+            p = rng.uniform(lo, -lo, size=env.max_param_dim)
+            t = time.process_time()
+            _, _, _, info = env.step(index, p)
+            elapsed += time.process_time() - t
+            done += info["atomic_steps"]
+    finally:
+        del rs.step
+    return elapsed, inner[0], sent
+
+
+def bare(env, sent: list) -> tuple[float, int]:
     rs = env.env
-    env.reset(0)
-    action = env.ctrl.goal_to_env(env.ctrl.pos(), env.ctrl.yaw(), 0.0)
-    t = time.perf_counter()
-    for _ in range(steps):
-        rs.step(action)
-    return time.perf_counter() - t
-
-
-def atomic(env, steps: int) -> float:
-    env.reset(0)
-    rng = np.random.default_rng(0)
-    acts = rng.uniform(-0.3, 0.3, size=(steps, env.max_param_dim))
-    t = time.perf_counter()
-    for i in range(steps):
-        if env.steps_used >= env.horizon:
-            env.reset(i)
-        env.step(0, acts[i])
-    return time.perf_counter() - t
-
-
-def reach(env, steps: int) -> tuple[float, int]:
-    env.reset(0)
-    rng = np.random.default_rng(1)
-    done, n = 0, 0
-    t = time.perf_counter()
-    while done < steps:
-        if env.steps_used >= env.horizon:
-            env.reset(n)
-        _, _, _, info = env.step(1, rng.uniform(-1, 1, size=env.max_param_dim))
-        done += info["atomic_steps"]
+    elapsed, n = 0.0, 0
+    for item in sent:
+        if isinstance(item, tuple):
+            env.reset(item[1])
+            continue
+        t = time.process_time()
+        rs.step(item)
+        elapsed += time.process_time() - t
         n += 1
-    return time.perf_counter() - t, done
+    return elapsed, n
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--steps", type=int, default=600)
-    ap.add_argument("--blocks", type=int, default=5)
+    ap.add_argument("--steps", type=int, default=400)
+    ap.add_argument("--blocks", type=int, default=4)
     args = ap.parse_args()
     env = build_env(load_spec(ROOT / "specs/lift.yaml"))
-    bare(env, 50), atomic(env, 50), reach(env, 50)  # warm-up
-    tb, ta, tr, nr = [], [], [], 0
-    for _ in range(args.blocks):
-        tb.append(bare(env, args.steps))
-        ta.append(atomic(env, args.steps))
-        t, n = reach(env, args.steps)
-        tr.append(t)
-        nr += n
-    ms_bare = 1e3 * sum(tb) / (args.blocks * args.steps)
-    ms_atomic = 1e3 * sum(ta) / (args.blocks * args.steps)
-    ms_reach = 1e3 * sum(tr) / nr
-    result = {
-        "task": "Lift",
-        "steps_per_block": args.steps,
-        "blocks": args.blocks,
-        "ms_per_step": {"bare": ms_bare, "atomic": ms_atomic, "reach": ms_reach},
-        "steps_per_s": {"bare": 1e3 / ms_bare, "atomic": 1e3 / ms_atomic, "reach": 1e3 / ms_reach},
-        "overhead_pct": {
-            "atomic": 100 * (ms_atomic / ms_bare - 1),
-            "reach": 100 * (ms_reach / ms_bare - 1),
-        },
-        "machine": platform.processor() or platform.machine(),
-        "command": "python bench/primitive_overhead.py "
-        f"--steps {args.steps} --blocks {args.blocks}",
-    }
+    layer(env, 0, 50, 99)  # warm-up
+    totals = {"atomic": [0.0, 0.0, 0.0, 0], "reach": [0.0, 0.0, 0.0, 0]}
+    for b in range(args.blocks):
+        for name, index in (("atomic", 0), ("reach", 1)):
+            t_layer, t_inner, sent = layer(env, index, args.steps, seed=100 * b + index)
+            t_bare, n = bare(env, sent)
+            totals[name][0] += t_layer
+            totals[name][1] += t_inner
+            totals[name][2] += t_bare
+            totals[name][3] += n
+    result = {"task": "Lift", "steps_per_block": args.steps, "blocks": args.blocks}
+    lines = [
+        "| path | CPU ms / atomic step through the layer | of which the layer's own work | "
+        "bare env.step, same actions | overhead (own work / bare step) | "
+        "overhead (layer / bare, noisier) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, (tl, ti, tb, n) in totals.items():
+        ms_l, ms_own, ms_b = 1e3 * tl / n, 1e3 * (tl - ti) / n, 1e3 * tb / n
+        result[name] = {
+            "layer_ms_per_step": ms_l,
+            "layer_own_ms_per_step": ms_own,
+            "bare_ms_per_step": ms_b,
+            "layer_steps_per_s": 1e3 / ms_l,
+            "bare_steps_per_s": 1e3 / ms_b,
+            "overhead_pct": 100 * ms_own / ms_b,
+            "overhead_pct_end_to_end": 100 * (ms_l / ms_b - 1),
+            "atomic_steps": n,
+        }
+        lines.append(
+            f"| PAMDP `{name}` calls | {ms_l:.2f} | {ms_own:.3f} | {ms_b:.2f} | "
+            f"{100 * ms_own / ms_b:.1f}% | {100 * (ms_l / ms_b - 1):+.1f}% |"
+        )
+    result["clock"] = "process_time (CPU seconds of this process)"
+    result["machine"] = platform.processor() or platform.machine()
+    result["command"] = (
+        f"python bench/primitive_overhead.py --steps {args.steps} --blocks {args.blocks}"
+    )
     out = ROOT / "bench/results"
     out.mkdir(parents=True, exist_ok=True)
     (out / "primitive_overhead.json").write_text(json.dumps(result, indent=2) + "\n")
-    lines = [
-        "| path | ms / atomic step | atomic steps / s | overhead vs bare |",
-        "|---|---|---|---|",
-        f"| bare robosuite env.step | {ms_bare:.2f} | {1e3 / ms_bare:.0f} | - |",
-    ]
-    for k in ("atomic", "reach"):
-        ms = result["ms_per_step"][k]
-        lines.append(
-            f"| PAMDP `{k}` calls | {ms:.2f} | {1e3 / ms:.0f} | {result['overhead_pct'][k]:+.1f}% |"
-        )
     (out / "primitive_overhead.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
