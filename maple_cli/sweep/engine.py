@@ -29,6 +29,8 @@ from maple_cli.sweep.manifest import Manifest, log_path, now
 
 @dataclass
 class Options:
+    """How to run a grid; `run_command` is `maple run` after the worker's interpreter."""
+
     runs_dir: Path
     workers: int
     backend: str = "local"
