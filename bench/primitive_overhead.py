@@ -10,7 +10,7 @@ CPU seconds of this process (time.process_time), which load from other processes
 shared machine does not inflate. Resets are not timed. Writes
 bench/results/primitive_overhead.{json,md}.
 
-    .venv/bin/python bench/primitive_overhead.py [--steps 400] [--blocks 4]
+    .venv/bin/python bench/primitive_overhead.py [--steps 100] [--blocks 16]
 """
 
 from __future__ import annotations
@@ -81,8 +81,8 @@ def bare(env, sent: list) -> tuple[float, int]:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--steps", type=int, default=400)
-    ap.add_argument("--blocks", type=int, default=4)
+    ap.add_argument("--steps", type=int, default=100)
+    ap.add_argument("--blocks", type=int, default=16)
     args = ap.parse_args()
     env = build_env(load_spec(ROOT / "specs/lift.yaml"))
     layer(env, 0, 50, 99)  # warm-up

@@ -215,7 +215,7 @@ def load_plan(path: str | Path, env: PrimitiveEnv) -> Plan:
             if bad:
                 errors.append(
                     f"{pmark}: {where}: unknown name(s) {', '.join(bad)}; this task exposes "
-                    f"{', '.join(sorted(allowed - set(HELPERS) - {'grip_yaw'}))}"
+                    f"{', '.join(sorted(allowed - set(namespace)))}"
                 )
                 continue
             compiled[pname] = (text, tree, pmark)
