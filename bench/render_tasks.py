@@ -2,9 +2,10 @@
 
     MUJOCO_GL=egl python bench/render_tasks.py [--seed 3] [--out docs/img]
 
-Writes <task>_initial.png and <task>_solved.png (offscreen, real simulation: the solved
-frame is the last state of one seeded plan episode, whose success the script prints and
-requires). Not part of the test suite.
+Writes <task>_initial.png and <task>_solved.png (offscreen, real simulation). The solved
+frame is the state one seeded plan episode leaves, after the gripper lets go and rises
+clear (release, then atomic steps up) so that the camera sees the objects; the script
+checks that the task is still solved in that frame. Not part of the test suite.
 """
 
 from __future__ import annotations
@@ -35,6 +36,15 @@ def frame(env, camera: str) -> np.ndarray:
     return env.env.sim.render(camera_name=camera, width=SIZE, height=SIZE)[::-1]
 
 
+def clear_the_view(env) -> None:
+    """Open the gripper, then move it 20 cm up (outside the episode's budget)."""
+    rs, ctrl = env.env, env.ctrl
+    for _ in range(4):
+        rs.step(ctrl.atomic_to_env(np.array([0.0, 0.0, 0.0, 0.0, -1.0])))
+    for _ in range(8):
+        rs.step(ctrl.atomic_to_env(np.array([0.0, 0.0, 1.0, 0.0, 0.0])))
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=3)
@@ -48,12 +58,14 @@ def main() -> int:
         env.reset(args.seed)
         imageio.imwrite(args.out / f"{name}_initial.png", frame(env, camera))
         result = run_episode(env, plan, args.seed)  # resets to the same seeded state
+        clear_the_view(env)
         imageio.imwrite(args.out / f"{name}_solved.png", frame(env, camera))
+        solved = result.success_final and env.task_success()
         print(
-            f"{name}: seed {args.seed}, success {result.success_final}, "
+            f"{name}: seed {args.seed}, success {result.success_final} (in the frame: {solved}), "
             f"{result.atomic_steps} atomic steps, sketch {' '.join(result.sketch)}"
         )
-        ok = ok and result.success_final
+        ok = ok and solved
         env.close()
     return 0 if ok else 1
 
