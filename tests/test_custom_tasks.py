@@ -284,3 +284,14 @@ def test_peg_plan_succeeds_through_the_reward_stages(plan_envs):
     r = names.index("reach")
     assert result.calls[r]["task_reward"] > result.calls[g]["task_reward"]  # aligned better
     assert result.calls[-1]["task_reward"] == pytest.approx(SCALE)  # inserted
+
+
+def test_pamdp_reset_by_seed_is_reproducible(plan_envs):
+    """Through the PAMDP env (which reseeds robosuite's rng in place), as training does."""
+    for env in plan_envs.values():
+        a = env.reset(seed=42)
+        env.step(env.names.index("atomic"), np.ones(env.max_param_dim))
+        b = env.reset(seed=42)
+        c = env.reset(seed=43)
+        np.testing.assert_array_equal(a, b)
+        assert np.abs(a - c).max() > 1e-3
