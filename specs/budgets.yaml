@@ -19,30 +19,29 @@ budgets:
       Sized for a laptop CPU (2 cores, one torch thread): 128x128 networks, batch 256,
       learning rate 3e-4 and Polyak rate 5e-3 (the paper's 3e-5 and 1e-3 need far more
       updates), 1 gradient step per 6 atomic steps (paper: 1 per 3), a 3000-step warm-up,
-      the high-entropy phase for the first 10 of 40 epochs (paper: 200 of 1000), and
-      agent.reward_scale 0.1 (see below). 63k atomic steps in all.
-    # Why reward_scale 0.1: the affordance penalty (up to 15 per call) makes the task policy
-    # collapse onto the unpenalised primitives (atomic, release) within the first epoch. In
-    # the paper's schedule the temperature has 200k gradient steps to climb (log alpha moves
-    # about lr per Adam step) to the level that holds the high-entropy target against the
-    # penalty; here it has 2.5k. Scaling the critic's reward by 0.1 is the same as starting
-    # both temperatures 10x higher. Measured without it: bench/results/learn_lift_v1.json.
+      no high-initial-entropy phase (see below). 48k atomic steps in all.
+    # Why no high-entropy phase: it is a schedule for the paper's 200k gradient steps, in
+    # which the temperatures (log alpha moves about lr per Adam step) have time to follow
+    # their targets. Compressed into 2.5k steps they cannot: the task policy collapsed
+    # onto the unpenalised primitives (atomic, release) while the parameter policy stayed
+    # wide (std ~0.9) although the grasp head's mean sat on the cube, so grasps kept
+    # paying the affordance penalty. Measured: bench/results/learn_lift_v1.json (phase on)
+    # and learn_lift_v2.json (phase on, reward_scale 0.1).
     overrides:
       agent:
-        reward_scale: 0.1
         hidden_sizes: [128, 128]
         batch_size: 256
         buffer_size: 200000
         lr: 3.0e-4
         tau: 5.0e-3
-        high_entropy: {epochs: 10}
+        high_entropy: {epochs: 0}
       train:
-        epochs: 40
+        epochs: 30
         warmup_steps: 3000
         expl_steps_per_epoch: 1500
         train_steps_per_epoch: 250
         checkpoint_every: 2
-      eval: {every: 4, episodes: 10, final_episodes: 20}
+      eval: {every: 3, episodes: 10, final_episodes: 20}
   paper:
     description: The spec's own settings (the paper's hyperparameter table).
     overrides: {}
