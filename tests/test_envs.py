@@ -151,3 +151,18 @@ def test_task_constructs_resets_by_seed_and_steps(task: str) -> None:
         assert not env.task_success()
     finally:
         env.close()
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("affordances.groups.grasp.keypoints=[{object: cub}]", "'cub' is not a point of Lift"),
+        ("task.env=NoSuchTask", "unknown task 'NoSuchTask'"),
+    ],
+)
+def test_bad_task_names_are_spec_errors(override: str, message: str) -> None:
+    from maple_cli.spec.loader import SpecError
+
+    spec = load_spec(ROOT / "specs/lift.yaml", overrides=[override])
+    with pytest.raises(SpecError, match=message):
+        build_env(spec)

@@ -8,6 +8,7 @@ from maple_cli.envs.controller import osc_config
 from maple_cli.envs.pamdp import PrimitiveEnv
 from maple_cli.envs.tasks import TASKS
 from maple_cli.primitives.interpreter import check_primitive
+from maple_cli.spec.loader import SpecError
 from maple_cli.spec.primitive import PrimitiveSpec
 from maple_cli.spec.schema import ExperimentSpec
 
@@ -36,13 +37,33 @@ def make_robosuite_env(spec: ExperimentSpec, render: bool = False):
     cls = TASKS.get(task.env)
     if cls is not None:
         return cls(**kwargs)
+    known = sorted(set(TASKS) | {"Cleanup", "PegInsertion"})
+    registered = getattr(robosuite.environments.base, "REGISTERED_ENVS", {})
+    if task.env not in registered:
+        raise SpecError([f"task.env: unknown task '{task.env}' (known: {', '.join(known)})"])
     env = robosuite.make(task.env, **kwargs)
     if not hasattr(env, "maple_points"):
-        raise ValueError(
-            f"task.env '{task.env}' has no maple_points(): use one of {', '.join(TASKS)}, "
-            "Cleanup or PegInsertion"
+        raise SpecError(
+            [f"task.env: '{task.env}' has no maple_points(); use one of {', '.join(known)}"]
         )
     return env
+
+
+def check_keypoints(spec: ExperimentSpec, env) -> None:
+    """Every keypoint object must be a point the task names (a typo would score 0 silently)."""
+    names = set(getattr(env, "point_names", ()) or ()) | set(env.maple_points())
+    errors = []
+    for group_name, group in spec.affordances.groups.items():
+        if group.keypoints == "none":
+            continue
+        for i, kp in enumerate(group.keypoints):
+            if kp.object is not None and kp.object not in names:
+                errors.append(
+                    f"affordances.groups.{group_name}.keypoints.{i}.object: '{kp.object}' is "
+                    f"not a point of {spec.task.env} (known: {', '.join(sorted(names))})"
+                )
+    if errors:
+        raise SpecError(errors)
 
 
 def build_env(
@@ -56,4 +77,9 @@ def build_env(
     for prim in library:
         check_primitive(prim, spec.workspace)
     env = make_robosuite_env(spec, render=render)
+    try:
+        check_keypoints(spec, env)
+    except SpecError:
+        env.close()
+        raise
     return PrimitiveEnv(spec, env, library)
