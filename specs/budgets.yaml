@@ -17,24 +17,24 @@ budgets:
   quick:
     description: >-
       Sized for a laptop CPU (2 cores, one torch thread): 128x128 networks, batch 256,
-      learning rate 3e-4 and Polyak rate 5e-3 (the paper's 3e-5 and 1e-3 need far more
-      updates), 1 gradient step per 6 atomic steps (paper: 1 per 3), a 3000-step warm-up,
-      no high-initial-entropy phase (see below). 48k atomic steps in all.
-    # Why no high-entropy phase: it is a schedule for the paper's 200k gradient steps, in
-    # which the temperatures (log alpha moves about lr per Adam step) have time to follow
-    # their targets. Compressed into 2.5k steps they cannot: the task policy collapsed
-    # onto the unpenalised primitives (atomic, release) while the parameter policy stayed
-    # wide (std ~0.9) although the grasp head's mean sat on the cube, so grasps kept
-    # paying the affordance penalty. Measured: bench/results/learn_lift_v1.json (phase on)
-    # and learn_lift_v2.json (phase on, reward_scale 0.1).
+      learning rate 1e-3 and Polyak rate 5e-3, 1 gradient step per 6 atomic steps (paper:
+      1 per 3), a 3000-step warm-up, the high-initial-entropy phase for the first 15 of
+      30 epochs (paper: 200 of 1000). 48k atomic steps in all.
+    # Why lr 1e-3: the temperatures move about lr (in log alpha) per Adam step, and the
+    # paper's schedule gives them 200k steps; this budget has 7.5k. At lr 3e-4 the task
+    # policy collapsed onto the unpenalised primitives (atomic, release) before alpha_task
+    # could hold its target, and alpha_param fell too slowly for the grasp head to narrow
+    # (its mean sat on the cube, its std stayed ~0.9, so grasps kept paying the
+    # affordance penalty). Measured: bench/results/learn_lift_v1.json (lr 3e-4, phase on),
+    # learn_lift_v2.json (+ reward_scale 0.1), learn_lift_v3.json (phase off).
     overrides:
       agent:
         hidden_sizes: [128, 128]
         batch_size: 256
         buffer_size: 200000
-        lr: 3.0e-4
+        lr: 1.0e-3
         tau: 5.0e-3
-        high_entropy: {epochs: 0}
+        high_entropy: {epochs: 15}
       train:
         epochs: 30
         warmup_steps: 3000
