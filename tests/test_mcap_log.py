@@ -39,7 +39,7 @@ def fake_info(rng: np.random.Generator, name: str, n: int, used: int) -> dict:
 def write_run(folder: Path, epochs: int = 2, episodes: int = 2, atomic_poses: bool = True):
     """Log `epochs` segments of train + eval episodes; returns what was logged per episode."""
     rng = np.random.default_rng(0)
-    log = EpisodeLogger(folder, atomic_poses=atomic_poses)
+    log = EpisodeLogger(folder, atomic_poses=atomic_poses, control_period=DT)
     steps = 0
     logged = []
     for epoch in range(epochs):
@@ -140,7 +140,7 @@ def test_atomic_steps_spaced_one_control_period(tmp_path: Path) -> None:
     write_run(tmp_path, epochs=1, episodes=1)
     msgs = read_all(tmp_path / "segment_00000.mcap")
     eef_t = [t for topic, *_, t in msgs if topic == "/train/eef"]
-    # steps 1..9 at 0.05 s each; the first call has no predecessor (50 ms default)
+    # steps 1..9, one control period (DT) apart
     assert np.allclose(np.array(eef_t) / 1e9, np.arange(1, 10) * DT)
     call_t = [t for topic, *_, t in msgs if topic == "/train/call"]
     assert np.allclose(np.array(call_t) / 1e9, np.array([4, 5, 9]) * DT)

@@ -18,9 +18,9 @@ Channels (`<mode>` is `train` or `eval`):
 
 Timestamps (log_time = publish_time) are simulated nanoseconds since the run began:
 `sim_time` of `log_call` is the simulated time at the call's END; its atomic steps are
-stamped back from there, one control period apart (the period is measured from consecutive
-calls of an episode, 50 ms until then). Times never decrease within a segment or across
-segments: a time earlier than the last one logged is raised to it.
+stamped back from there, one control period (`control_period`) apart. Times never
+decrease within a segment or across segments: a time earlier than the last one logged is
+raised to it.
 """
 
 from __future__ import annotations
@@ -37,7 +37,6 @@ from maple_cli.logging.schemas import schema_bytes
 
 SEGMENT_GLOB = "segment_*.mcap"
 CHUNK_SIZE = 256 * 1024
-DEFAULT_DT_NS = 50_000_000  # robosuite's 20 Hz control
 
 _POSE7 = (
     '{"position":{"x":%.6f,"y":%.6f,"z":%.6f},"orientation":{"x":%.6f,"y":%.6f,"z":%.6f,"w":%.6f}}'
@@ -92,7 +91,8 @@ class _DirectFile:
 class EpisodeLogger:
     """Writes primitive calls, atomic-step poses, episode summaries and metrics to MCAP."""
 
-    def __init__(self, folder: Path, *, atomic_poses: bool = True):
+    def __init__(self, folder: Path, *, atomic_poses: bool = True, control_period: float = 0.1):
+        """`control_period`: simulated seconds per atomic step (1 / task.control_freq)."""
         self.folder = Path(folder)
         self.atomic_poses = atomic_poses
         self.epoch: int | None = None
@@ -101,10 +101,9 @@ class EpisodeLogger:
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
         self._last_ns = 0
-        self._dt_ns = DEFAULT_DT_NS
+        self._dt_ns = round(control_period * 1e9)
         # per (mode, episode): primitive names, atomic steps, pose snippets of the path
         self._open: dict[tuple[str, int], tuple[list[str], list[int], list[str]]] = {}
-        self._prev_call: tuple[str, int, int] | None = None  # (mode, episode, end ns)
 
     # -- segments -------------------------------------------------------------------
     def open_segment(self, epoch: int) -> None:
@@ -139,11 +138,10 @@ class EpisodeLogger:
     # -- state for checkpoints ------------------------------------------------------
     def state_dict(self) -> dict:
         """What a resumed run needs to keep timestamps monotonic."""
-        return {"last_ns": self._last_ns, "dt_ns": self._dt_ns}
+        return {"last_ns": self._last_ns}
 
     def load_state_dict(self, d: dict) -> None:
         self._last_ns = int(d.get("last_ns", 0))
-        self._dt_ns = int(d.get("dt_ns", DEFAULT_DT_NS))
 
     # -- channels -------------------------------------------------------------------
     def _channel(self, topic: str, schema: str) -> int:
@@ -190,12 +188,6 @@ class EpisodeLogger:
         dim = sum(len(v) for v in world.values()) if world is not None else len(params)
         params = np.asarray(params, dtype=float).ravel()[:dim].tolist()
         name = str(info.get("primitive", "?"))
-
-        if n > 0:
-            prev = self._prev_call
-            if prev is not None and prev[:2] == (mode, episode) and t_end > prev[2]:
-                self._dt_ns = (t_end - prev[2]) // n
-        self._prev_call = (mode, episode, t_end)
 
         sketch, steps, path = self._open.setdefault((mode, episode), ([], [], []))
         sketch.append(name)
@@ -250,8 +242,6 @@ class EpisodeLogger:
         if path:
             data = _POSES_IN_FRAME % (t // 1_000_000_000, t % 1_000_000_000, ",".join(path))
             self._put(self._channel(f"/{mode}/eef_path", "foxglove.PosesInFrame"), t, data.encode())
-        if self._prev_call is not None and self._prev_call[:2] == (mode, episode):
-            self._prev_call = None
 
     def log_metrics(self, metrics: dict, sim_time: float) -> None:
         """One evaluation's metrics (the metrics.jsonl object) on `/metrics`."""
