@@ -25,8 +25,6 @@ from __future__ import annotations
 from collections import OrderedDict
 
 import numpy as np
-from robosuite.environments.manipulation.manipulation_env import ManipulationEnv
-from robosuite.models.arenas import TableArena
 from robosuite.models.objects import CompositeObject
 from robosuite.models.tasks import ManipulationTask
 from robosuite.utils.mjcf_utils import add_to_dict
@@ -34,6 +32,7 @@ from robosuite.utils.observables import Observable, sensor
 from robosuite.utils.transform_utils import convert_quat
 
 from maple_cli.envs.cleanup import look_at_camera, quat_yaw_wxyz, yaw_quat_wxyz
+from maple_cli.envs.table_task import TableTopTask
 
 HOLE_REL = np.array([0.0, -0.30, 0.10])
 """Hole centre relative to the table top centre."""
@@ -132,7 +131,7 @@ class Peg(CompositeObject):
         return [self.correct_naming("handle")]
 
 
-class PegInsertion(ManipulationEnv):
+class PegInsertion(TableTopTask):
     """Grasp the peg's handle, align it with the hole, push it in.
 
     Accepts Lift's keyword arguments plus `table_offset` (reference (-0.075, 0, 0.8)).
@@ -142,87 +141,10 @@ class PegInsertion(ManipulationEnv):
     t_r = cos_r d_r (1 - tanh(7.5 |t|)); 1 on success. Sparse: reward_scale on success.
     """
 
-    def __init__(
-        self,
-        robots,
-        env_configuration="default",
-        controller_configs=None,
-        gripper_types="default",
-        base_types="default",
-        initialization_noise="default",
-        table_full_size=(0.8, 0.8, 0.05),
-        table_friction=(1.0, 5e-3, 1e-4),
-        table_offset=(-0.075, 0.0, 0.8),
-        use_camera_obs=True,
-        use_object_obs=True,
-        reward_scale=1.0,
-        reward_shaping=False,
-        has_renderer=False,
-        has_offscreen_renderer=True,
-        render_camera="frontview",
-        render_collision_mesh=False,
-        render_visual_mesh=True,
-        render_gpu_device_id=-1,
-        control_freq=20,
-        lite_physics=True,
-        horizon=1000,
-        ignore_done=False,
-        hard_reset=True,
-        camera_names="agentview",
-        camera_heights=256,
-        camera_widths=256,
-        camera_depths=False,
-        camera_segmentations=None,
-        renderer="mjviewer",
-        renderer_config=None,
-        seed=None,
-    ):
-        self.table_full_size = table_full_size
-        self.table_friction = table_friction
-        self.table_offset = np.array(table_offset, dtype=float)
-        self.reward_scale = reward_scale
-        self.reward_shaping = reward_shaping
-        self.use_object_obs = use_object_obs
-        super().__init__(
-            robots=robots,
-            env_configuration=env_configuration,
-            controller_configs=controller_configs,
-            base_types=base_types,
-            gripper_types=gripper_types,
-            initialization_noise=initialization_noise,
-            use_camera_obs=use_camera_obs,
-            has_renderer=has_renderer,
-            has_offscreen_renderer=has_offscreen_renderer,
-            render_camera=render_camera,
-            render_collision_mesh=render_collision_mesh,
-            render_visual_mesh=render_visual_mesh,
-            render_gpu_device_id=render_gpu_device_id,
-            control_freq=control_freq,
-            lite_physics=lite_physics,
-            horizon=horizon,
-            ignore_done=ignore_done,
-            hard_reset=hard_reset,
-            camera_names=camera_names,
-            camera_heights=camera_heights,
-            camera_widths=camera_widths,
-            camera_depths=camera_depths,
-            camera_segmentations=camera_segmentations,
-            renderer=renderer,
-            renderer_config=renderer_config,
-            seed=seed,
-        )
-
     # ----- model -----
     def _load_model(self) -> None:
         super()._load_model()
-        xpos = self.robots[0].robot_model.base_xpos_offset["table"](self.table_full_size[0])
-        self.robots[0].robot_model.set_base_xpos(xpos)
-        arena = TableArena(
-            table_full_size=self.table_full_size,
-            table_friction=self.table_friction,
-            table_offset=self.table_offset,
-        )
-        arena.set_origin([0, 0, 0])
+        arena = self._table_arena()
 
         self.hole_pos = self.table_offset + HOLE_REL
         arena.worldbody.append(

@@ -1,0 +1,49 @@
+"""The base of our own table-top tasks: robosuite's table, its constructor and arena.
+
+robosuite's built-in tasks each repeat a 30-argument constructor; our tasks take the same
+keyword arguments (so `robosuite.make("Cleanup", ...)` accepts what Lift accepts) but
+forward everything except the table and reward settings to ManipulationEnv unchanged.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from robosuite.environments.manipulation.manipulation_env import ManipulationEnv
+from robosuite.models.arenas import TableArena
+
+
+class TableTopTask(ManipulationEnv):
+    """A ManipulationEnv on a table at `table_offset` (reference: (-0.075, 0, 0.8))."""
+
+    def __init__(
+        self,
+        robots: Any,
+        table_full_size: tuple[float, float, float] = (0.8, 0.8, 0.05),
+        table_friction: tuple[float, float, float] = (1.0, 5e-3, 1e-4),
+        table_offset: tuple[float, float, float] = (-0.075, 0.0, 0.8),
+        use_object_obs: bool = True,
+        reward_scale: float | None = 1.0,
+        reward_shaping: bool = False,
+        **kwargs: Any,
+    ):
+        self.table_full_size = table_full_size
+        self.table_friction = table_friction
+        self.table_offset = np.array(table_offset, dtype=float)
+        self.reward_scale = reward_scale
+        self.reward_shaping = reward_shaping
+        self.use_object_obs = use_object_obs
+        super().__init__(robots=robots, **kwargs)
+
+    def _table_arena(self) -> TableArena:
+        """Place the robot at the table and build the arena, as robosuite's Lift does."""
+        xpos = self.robots[0].robot_model.base_xpos_offset["table"](self.table_full_size[0])
+        self.robots[0].robot_model.set_base_xpos(xpos)
+        arena = TableArena(
+            table_full_size=self.table_full_size,
+            table_friction=self.table_friction,
+            table_offset=self.table_offset,
+        )
+        arena.set_origin([0, 0, 0])
+        return arena
