@@ -19,7 +19,9 @@ budgets:
       Sized for a laptop CPU (2 cores, one torch thread): 128x128 networks, batch 256,
       learning rate 1e-3 and Polyak rate 5e-3, 1 gradient step per 6 atomic steps (paper:
       1 per 3), a 3000-step warm-up, the high-initial-entropy phase for the first 15 of
-      30 epochs (paper: 200 of 1000). 48k atomic steps in all.
+      40 epochs (paper: 200 of 1000). 63k atomic steps, about 24 min here. Measured (seed
+      0, bench/results/learn_lift.json): maple first >= 80% at 54k steps (90%), final 75%
+      over 20 episodes; atomic 0% at 52k steps, final 60%.
     # Why lr 1e-3: the temperatures move about lr (in log alpha) per Adam step, and the
     # paper's schedule gives them 200k steps; this budget has 7.5k. At lr 3e-4 the task
     # policy collapsed onto the unpenalised primitives (atomic, release) before alpha_task
@@ -36,7 +38,7 @@ budgets:
         tau: 5.0e-3
         high_entropy: {epochs: 15}
       train:
-        epochs: 30
+        epochs: 40
         warmup_steps: 3000
         expl_steps_per_epoch: 1500
         train_steps_per_epoch: 250
