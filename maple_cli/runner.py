@@ -17,7 +17,6 @@ from __future__ import annotations
 import math
 import os
 import random
-import sys
 import time
 import traceback
 from collections.abc import Callable
@@ -29,6 +28,7 @@ import numpy as np
 import torch
 
 from maple_cli import run_folder as rf
+from maple_cli.logging.mcap_log import EpisodeLogger
 from maple_cli.spec.schema import ExperimentSpec
 
 ProgressFn = Callable[[dict[str, Any]], None]
@@ -202,13 +202,10 @@ class Runner:
     def _open_logger(self) -> None:
         if not self.spec.logging.mcap:
             return
-        try:
-            from maple_cli.logging.mcap_log import EpisodeLogger
-        except ImportError:
-            print("warning: maple_cli.logging.mcap_log is missing; no MCAP logs", file=sys.stderr)
-            return
         self.logger = EpisodeLogger(
-            self.folder / "episodes", atomic_poses=self.spec.logging.atomic_poses
+            self.folder / "episodes",
+            atomic_poses=self.spec.logging.atomic_poses,
+            control_period=1.0 / self.spec.task.control_freq,
         )
         if self._logger_state:
             self.logger.load_state_dict(self._logger_state)
