@@ -86,7 +86,8 @@ class WorkspaceSpec(Strict):
     lift_height: float = 0.95
     """Height of the lift-hover-lower path of table-top reaching (metres, world z)."""
     yaw_range: tuple[float, float] = (-3.09, -0.05)
-    """Yaw parameter -1..1 maps linearly onto this range (rad, about world z); 0 -> ~-pi/2."""
+    """Yaw parameter -1..1 maps linearly onto this range: the gripper angle c of
+    Rx(pi)·Rz(c) (world yaw = -c), in rad; 0 -> ~-pi/2, the reset pose."""
 
     @field_validator("yaw_range")
     @classmethod
