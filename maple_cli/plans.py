@@ -139,10 +139,16 @@ def _compile(text: Any, mark: Mark, where: str, errors: list[str]) -> ast.Expres
         errors.append(f"{mark}: {where}: expected an expression or a number list")
         return None
     try:
-        return ast.parse(text, mode="eval")
+        tree = ast.parse(text, mode="eval")
     except SyntaxError as exc:
         errors.append(f"{mark}: {where}: cannot parse '{text}' ({exc.msg})")
         return None
+    # Expressions are arithmetic over named points: no dunder attributes, so an expression
+    # cannot climb from a value to Python's internals.
+    if any(isinstance(n, ast.Attribute) and n.attr.startswith("_") for n in ast.walk(tree)):
+        errors.append(f"{mark}: {where}: '{text}' uses a private attribute; not allowed")
+        return None
+    return tree
 
 
 def load_plan(path: str | Path, env: PrimitiveEnv) -> Plan:

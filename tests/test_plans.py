@@ -86,6 +86,11 @@ BAD = {
     ),
     "wrong length": ("- primitive: reach\n  params: {pos: '[0.1, 0.2]'}\n", 4, "takes 3"),
     "unknown parameter": ("- primitive: release\n  params: {force: 1}\n", 4, "no parameter"),
+    "private attribute": (
+        "- primitive: reach\n  params: {pos: 'cube.__class__'}\n",
+        4,
+        "private attribute",
+    ),
 }
 
 
