@@ -11,9 +11,10 @@ import json
 import os
 import subprocess
 import tempfile
+from collections.abc import Callable
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import torch
 import yaml
@@ -34,19 +35,25 @@ def now_iso() -> str:
     return datetime.now(UTC).isoformat(timespec="seconds")
 
 
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write via a temp file in the same folder + os.replace: readers see old or new."""
+def atomic_write(path: Path, write: Callable[[BinaryIO], object]) -> None:
+    """Write via a temp file in the same folder, fsync, then os.replace: readers see the
+    old file or the new one, never half of it."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as f:
-            f.write(data)
+            write(f)
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """atomic_write of a byte string."""
+    atomic_write(path, lambda f: f.write(data))
 
 
 def atomic_write_json(path: Path, obj: Any) -> None:
@@ -94,19 +101,8 @@ def package_version() -> str:
 
 
 def save_checkpoint(folder: Path, state: dict[str, Any]) -> None:
-    """torch.save into a temp file beside latest.pt, fsync, then os.replace."""
-    path = folder / CHECKPOINT
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".latest.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            torch.save(state, f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    """torch.save into latest.pt atomically (temp file, fsync, os.replace)."""
+    atomic_write(folder / CHECKPOINT, lambda f: torch.save(state, f))
 
 
 def load_checkpoint(folder: Path) -> dict[str, Any] | None:

@@ -29,6 +29,7 @@ import torch
 
 from maple_cli import run_folder as rf
 from maple_cli.logging.mcap_log import EpisodeLogger
+from maple_cli.process import pid_alive
 from maple_cli.spec.schema import ExperimentSpec
 
 ProgressFn = Callable[[dict[str, Any]], None]
@@ -68,24 +69,11 @@ def check_folder(folder: Path, resume: bool) -> str:
             f"choose another --runs-dir or --seed, or delete the folder"
         )
     pid = info.get("pid")
-    if status == "running" and isinstance(pid, int) and pid != os.getpid() and _alive(pid):
+    if status == "running" and isinstance(pid, int) and pid != os.getpid() and pid_alive(pid):
         raise RunFolderError(f"{folder}: process {pid} is still running this run; stop it first")
     if status == "done":
         return "done"
     return "resume"
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    try:  # a zombie (killed child not yet reaped) is not running
-        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
-    except (OSError, IndexError):
-        return True
 
 
 def resume_diff(saved: ExperimentSpec, new: ExperimentSpec) -> list[str]:

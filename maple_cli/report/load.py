@@ -8,13 +8,13 @@ never an exception, so that a partial sweep reports what it has.
 from __future__ import annotations
 
 import json
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from maple_cli.logging.readers import is_closed, read_episodes, segment_paths
 from maple_cli.logging.salvage import salvage
+from maple_cli.process import pid_alive
 
 
 @dataclass
@@ -105,17 +105,6 @@ def _read_jsonl(path: Path) -> tuple[list[dict], list[str]]:
         if isinstance(row, dict):
             rows.append(row)
     return rows, issues
-
-
-def pid_alive(pid: Any) -> bool:
-    """Whether a process with this id runs on this machine."""
-    try:
-        os.kill(int(pid), 0)
-    except (ProcessLookupError, ValueError, TypeError, OverflowError):
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 def _fill_from_path(info: dict, path: Path, root: Path) -> None:

@@ -20,6 +20,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from maple_cli.process import pid_alive
 from maple_cli.sweep.grid import RunItem
 
 RUN_COMMAND = ("-m", "maple_cli", "run")
@@ -65,21 +66,6 @@ def read_run_json(run_dir: Path) -> dict[str, Any] | None:
     except (OSError, ValueError):
         return None
     return doc if isinstance(doc, dict) else None
-
-
-def pid_alive(pid: Any) -> bool:
-    if not isinstance(pid, int) or pid <= 0:
-        return False
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    try:  # a zombie (a killed child not reaped yet) is not running
-        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
-    except (OSError, IndexError):
-        return True
 
 
 def run_status(run_dir: Path) -> tuple[str, dict[str, Any] | None]:
