@@ -1,2 +1,3 @@
 """maple: behavior primitives + hierarchical SAC on robosuite."""
+
 __version__ = "0.1.0"
