@@ -38,12 +38,18 @@ class TableTopTask(ManipulationEnv):
 
     def _table_arena(self) -> TableArena:
         """Place the robot at the table and build the arena, as robosuite's Lift does."""
-        xpos = self.robots[0].robot_model.base_xpos_offset["table"](self.table_full_size[0])
-        self.robots[0].robot_model.set_base_xpos(xpos)
-        arena = TableArena(
-            table_full_size=self.table_full_size,
-            table_friction=self.table_friction,
-            table_offset=self.table_offset,
-        )
-        arena.set_origin([0, 0, 0])
-        return arena
+        return table_arena(self)
+
+
+def table_arena(env: ManipulationEnv) -> TableArena:
+    """Place env's robot at its table and build the TableArena from env's table settings
+    (`table_full_size`, `table_friction`, `table_offset`)."""
+    xpos = env.robots[0].robot_model.base_xpos_offset["table"](env.table_full_size[0])
+    env.robots[0].robot_model.set_base_xpos(xpos)
+    arena = TableArena(
+        table_full_size=env.table_full_size,
+        table_friction=env.table_friction,
+        table_offset=env.table_offset,
+    )
+    arena.set_origin([0, 0, 0])
+    return arena

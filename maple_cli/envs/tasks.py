@@ -34,11 +34,12 @@ from robosuite.environments.manipulation.nut_assembly import NutAssemblyRound
 from robosuite.environments.manipulation.pick_place import PickPlaceCan
 from robosuite.environments.manipulation.stack import Stack
 from robosuite.environments.manipulation.wipe import DEFAULT_WIPE_CONFIG, Wipe
-from robosuite.models.arenas import TableArena
 from robosuite.models.objects import BoxObject
 from robosuite.models.tasks import ManipulationTask
 from robosuite.utils.mjcf_utils import CustomMaterial
 from robosuite.utils.placement_samplers import UniformRandomSampler
+
+from maple_cli.envs.table_task import table_arena
 
 TABLE_OFFSET = (-0.075, 0.0, 0.8)
 """Reference table offset of the table-top tasks (the original fork's `table_offset`)."""
@@ -88,14 +89,7 @@ class MapleLift(MapleTask, Lift):
     def _load_model(self) -> None:
         self.table_offset = np.array(TABLE_OFFSET)
         super(Lift, self)._load_model()
-        xpos = self.robots[0].robot_model.base_xpos_offset["table"](self.table_full_size[0])
-        self.robots[0].robot_model.set_base_xpos(xpos)
-        arena = TableArena(
-            table_full_size=self.table_full_size,
-            table_friction=self.table_friction,
-            table_offset=self.table_offset,
-        )
-        arena.set_origin([0, 0, 0])
+        arena = table_arena(self)
         self.cube = BoxObject(
             name="cube",
             size_min=[0.020, 0.020, 0.020],
