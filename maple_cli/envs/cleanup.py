@@ -25,8 +25,6 @@ import numpy as np
 from robosuite.models.objects import BoxObject, CompositeObject
 from robosuite.models.tasks import ManipulationTask
 from robosuite.utils.mjcf_utils import add_to_dict
-from robosuite.utils.observables import Observable, sensor
-from robosuite.utils.transform_utils import convert_quat
 
 from maple_cli.envs.table_task import TableTopTask
 
@@ -186,27 +184,9 @@ class Cleanup(TableTopTask):
         if not self.use_object_obs:
             return observables
 
-        @sensor(modality="object")
-        def spam_pos(obs_cache):
-            return np.array(self.sim.data.body_xpos[self.spam_body_id])
-
-        @sensor(modality="object")
-        def spam_quat(obs_cache):
-            return convert_quat(np.array(self.sim.data.body_xquat[self.spam_body_id]), to="xyzw")
-
-        @sensor(modality="object")
-        def jello_pos(obs_cache):
-            return np.array(self.sim.data.body_xpos[self.jello_body_id])
-
-        @sensor(modality="object")
-        def jello_quat(obs_cache):
-            return convert_quat(np.array(self.sim.data.body_xquat[self.jello_body_id]), to="xyzw")
-
-        for s in (spam_pos, spam_quat, jello_pos, jello_quat):
-            observables[s.__name__] = Observable(
-                name=s.__name__, sensor=s, sampling_rate=self.control_freq
-            )
-        return observables
+        sensors = self._body_pose_sensors("spam", self.spam_body_id)
+        sensors += self._body_pose_sensors("jello", self.jello_body_id)
+        return self._add_observables(observables, sensors)
 
     def _reset_internal(self) -> None:
         super()._reset_internal()

@@ -28,8 +28,7 @@ import numpy as np
 from robosuite.models.objects import CompositeObject
 from robosuite.models.tasks import ManipulationTask
 from robosuite.utils.mjcf_utils import add_to_dict
-from robosuite.utils.observables import Observable, sensor
-from robosuite.utils.transform_utils import convert_quat
+from robosuite.utils.observables import sensor
 
 from maple_cli.envs.cleanup import look_at_camera, quat_yaw_wxyz, yaw_quat_wxyz
 from maple_cli.envs.table_task import TableTopTask
@@ -172,14 +171,6 @@ class PegInsertion(TableTopTask):
             return observables
 
         @sensor(modality="object")
-        def peg_pos(obs_cache):
-            return np.array(self.sim.data.body_xpos[self.peg_body_id])
-
-        @sensor(modality="object")
-        def peg_quat(obs_cache):
-            return convert_quat(np.array(self.sim.data.body_xquat[self.peg_body_id]), to="xyzw")
-
-        @sensor(modality="object")
         def peg_handle_pos(obs_cache):
             return np.array(self.sim.data.site_xpos[self.handle_site_id])
 
@@ -192,11 +183,9 @@ class PegInsertion(TableTopTask):
             t, d, cos = self.alignment()
             return np.array([t, d, cos])
 
-        for s in (peg_pos, peg_quat, peg_handle_pos, peg_to_hole, peg_alignment):
-            observables[s.__name__] = Observable(
-                name=s.__name__, sensor=s, sampling_rate=self.control_freq
-            )
-        return observables
+        sensors = self._body_pose_sensors("peg", self.peg_body_id)
+        sensors += [peg_handle_pos, peg_to_hole, peg_alignment]
+        return self._add_observables(observables, sensors)
 
     def _reset_internal(self) -> None:
         super()._reset_internal()

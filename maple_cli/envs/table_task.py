@@ -12,6 +12,8 @@ from typing import Any
 import numpy as np
 from robosuite.environments.manipulation.manipulation_env import ManipulationEnv
 from robosuite.models.arenas import TableArena
+from robosuite.utils.observables import Observable, sensor
+from robosuite.utils.transform_utils import convert_quat
 
 
 class TableTopTask(ManipulationEnv):
@@ -35,6 +37,28 @@ class TableTopTask(ManipulationEnv):
         self.reward_shaping = reward_shaping
         self.use_object_obs = use_object_obs
         super().__init__(robots=robots, **kwargs)
+
+    def _body_pose_sensors(self, name: str, body_id: int) -> list:
+        """`<name>_pos` and `<name>_quat` (xyzw) sensors of one body, in world frame."""
+
+        @sensor(modality="object")
+        def pos(obs_cache):
+            return np.array(self.sim.data.body_xpos[body_id])
+
+        @sensor(modality="object")
+        def quat(obs_cache):
+            return convert_quat(np.array(self.sim.data.body_xquat[body_id]), to="xyzw")
+
+        pos.__name__, quat.__name__ = f"{name}_pos", f"{name}_quat"
+        return [pos, quat]
+
+    def _add_observables(self, observables: dict, sensors: list) -> dict:
+        """Register sensors (named by their function names) at the control rate."""
+        for s in sensors:
+            observables[s.__name__] = Observable(
+                name=s.__name__, sensor=s, sampling_rate=self.control_freq
+            )
+        return observables
 
     def _table_arena(self) -> TableArena:
         """Place the robot at the table and build the arena, as robosuite's Lift does."""
