@@ -98,13 +98,7 @@ def describe(grid: Grid, steps: list[Step], opts: Options) -> dict[str, Any]:
         )
         runs.append(
             {
-                "key": item.key,
-                "spec": item.spec,
-                "name": item.name,
-                "task": item.task,
-                "baseline": item.baseline,
-                "seed": item.seed,
-                "run_dir": item.run_dir,
+                **item.describe(),
                 "device": item.device,
                 "action": step.action,
                 "reason": step.reason,

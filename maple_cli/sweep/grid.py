@@ -9,6 +9,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from maple_cli.spec.loader import SpecError, find_sidecar, load_spec, read_yaml
 
@@ -45,6 +46,18 @@ class RunItem:
     def run_dir(self) -> str:
         """The run folder, relative to the runs folder."""
         return self.key
+
+    def describe(self) -> dict[str, Any]:
+        """The identifying fields that the dry-run listing and the manifest both carry."""
+        return {
+            "key": self.key,
+            "spec": self.spec,
+            "name": self.name,
+            "task": self.task,
+            "baseline": self.baseline,
+            "seed": self.seed,
+            "run_dir": self.run_dir,
+        }
 
 
 @dataclass

@@ -73,13 +73,7 @@ class Manifest:
 
     def _new_entry(self, item: RunItem) -> dict[str, Any]:
         return {
-            "key": item.key,
-            "spec": item.spec,
-            "name": item.name,
-            "task": item.task,
-            "baseline": item.baseline,
-            "seed": item.seed,
-            "run_dir": item.run_dir,
+            **item.describe(),
             "log": str(log_path(self.runs_dir, item).relative_to(self.runs_dir)),
             "state": "pending",
             "started": None,
