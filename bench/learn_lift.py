@@ -42,10 +42,17 @@ def rows(folder: Path) -> list[dict]:
     return out
 
 
-def summarise(runs: Path, spec_name: str, budget: str, seed: int, extra: list[str]) -> dict:
+def summarise(
+    runs: Path,
+    spec_name: str,
+    budget: str,
+    seed: int,
+    extra: list[str],
+    baselines: tuple[str, ...] = BASELINES,
+) -> dict:
     curves = {}
     status = {}
-    for b in BASELINES:
+    for b in baselines:
         folder = runs / spec_name / b / f"seed_{seed}"
         curves[b] = [
             {k: r[k] for k in ("epoch", "atomic_steps", "wall_s", "success_rate", "reward_norm")}
@@ -57,9 +64,9 @@ def summarise(runs: Path, spec_name: str, budget: str, seed: int, extra: list[st
         if final.is_file():
             f = json.loads(final.read_text())
             status[b]["final"] = {k: f[k] for k in ("success_rate", "reward_norm", "episodes")}
-    first = next((r for r in curves["maple"] if r["success_rate"] >= THRESHOLD), None)
+    first = next((r for r in curves.get("maple", []) if r["success_rate"] >= THRESHOLD), None)
     atomic_then = None
-    if first is not None:
+    if first is not None and "atomic" in curves:
         before = [r for r in curves["atomic"] if r["atomic_steps"] <= first["atomic_steps"]]
         atomic_then = before[-1] if before else None
     return {
@@ -79,7 +86,7 @@ def summarise(runs: Path, spec_name: str, budget: str, seed: int, extra: list[st
                 k: status[b].get(k)
                 for k in ("status", "epoch", "total_epochs", "atomic_steps", "final", "git_rev")
             }
-            for b in BASELINES
+            for b in baselines
         },
     }
 
@@ -91,7 +98,7 @@ def plot(summary: dict, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
-    for b, style in zip(BASELINES, ("-o", "-s"), strict=True):
+    for b, style in zip(summary["curves"], ("-o", "-s"), strict=False):
         c = summary["curves"][b]
         x = [r["atomic_steps"] / 1000 for r in c]
         axes[0].plot(x, [100 * r["success_rate"] for r in c], style, label=b, ms=4)
@@ -124,17 +131,25 @@ def main() -> int:
     ap.add_argument("--set", dest="sets", action="append", default=[])
     ap.add_argument("--runs-dir", type=Path, default=ROOT / "runs" / "bench_learn_lift")
     ap.add_argument("--name", default="learn_lift", help="results file stem")
+    ap.add_argument(
+        "--baselines", nargs="+", default=list(BASELINES), choices=BASELINES,
+        help="which of the two to run (default both)",
+    )  # fmt: skip
     ap.add_argument("--plot-only", action="store_true")
     ap.add_argument("--every", type=float, default=60.0, help="seconds between rewrites")
     args = ap.parse_args()
 
     spec_name = "lift"
+    baselines = tuple(args.baselines)
     if args.plot_only:
-        write(summarise(args.runs_dir, spec_name, args.budget, args.seed, args.sets), args.name)
+        write(
+            summarise(args.runs_dir, spec_name, args.budget, args.seed, args.sets, baselines),
+            args.name,
+        )
         return 0
     env = {**os.environ, "MUJOCO_GL": "egl", "OMP_NUM_THREADS": "1"}
     procs = {}
-    for b in BASELINES:
+    for b in baselines:
         cmd = [sys.executable, "-m", "maple_cli", "run", "specs/lift.yaml", "--baseline", b,
                "--budget", args.budget, "--seed", str(args.seed), "--runs-dir",
                str(args.runs_dir), "--resume", "--threads", "1"]  # fmt: skip
@@ -147,7 +162,9 @@ def main() -> int:
     try:
         while True:
             alive = [b for b, p in procs.items() if p.poll() is None]
-            summary = summarise(args.runs_dir, spec_name, args.budget, args.seed, args.sets)
+            summary = summarise(
+                args.runs_dir, spec_name, args.budget, args.seed, args.sets, baselines
+            )
             write(summary, args.name)
             first = summary["maple_first_at_threshold"]
             print(
@@ -155,7 +172,7 @@ def main() -> int:
                 + "  ".join(
                     f"{b}: {len(summary['curves'][b])} evals, last "
                     f"{summary['curves'][b][-1]['success_rate'] if summary['curves'][b] else '-'}"
-                    for b in BASELINES
+                    for b in baselines
                 )
                 + (f"  maple >= 80% at {first['atomic_steps']} steps" if first else ""),
                 flush=True,

@@ -213,3 +213,16 @@ def test_entropy_schedule_matches_the_spec_rule() -> None:
     given = spec.agent.model_copy(update={"param_entropy_target": -3.5})
     assert entropy_targets(given, 5, 8, 10)[1] == -3.5
     assert entropy_targets(spec.agent, 5, 8, 10)[0] == pytest.approx(0.5 * math.log(5))
+
+
+@pytest.mark.parametrize("alpha_lr", [None, 0.05])
+def test_temperatures_start_at_init_alpha_and_step_at_alpha_lr(alpha_lr: float | None) -> None:
+    """Adam's first step moves each log-temperature by exactly its learning rate."""
+    env = ToyPAMDP()
+    spec = _spec(lr=1e-4, alpha_lr=alpha_lr, init_alpha=0.2)
+    agent = make_agent(env.obs_dim, env.param_dims, spec, device=CPU, seed=0)
+    stats = agent.update(_one_batch(env), 0)
+    assert stats["alpha_task"] == pytest.approx(0.2) and stats["alpha_param"] == pytest.approx(0.2)
+    step = alpha_lr if alpha_lr is not None else spec.lr
+    for log_alpha in (agent.log_alpha_task, agent.log_alpha_param):
+        assert abs(log_alpha.item() - math.log(0.2)) == pytest.approx(step, rel=1e-3)

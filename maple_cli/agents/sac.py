@@ -121,8 +121,9 @@ class Agent:
         self.target = copy.deepcopy(self.critic)
         for p in self.target.parameters():
             p.requires_grad_(False)
-        self.log_alpha_task = torch.zeros(1, requires_grad=True)
-        self.log_alpha_param = torch.zeros(1, requires_grad=True)
+        log_alpha0 = math.log(spec.init_alpha)
+        self.log_alpha_task = torch.full((1,), log_alpha0, requires_grad=True)
+        self.log_alpha_param = torch.full((1,), log_alpha0, requires_grad=True)
         self._to(self.device)
 
         actor_params = list(self.heads.parameters())
@@ -131,7 +132,9 @@ class Agent:
         kw = {"lr": spec.lr, "fused": True}
         self.critic_opt = torch.optim.Adam(self.critic.parameters(), **kw)
         self.actor_opt = torch.optim.Adam(actor_params, **kw)
-        self.alpha_opt = torch.optim.Adam([self.log_alpha_task, self.log_alpha_param], **kw)
+        alphas = [self.log_alpha_task, self.log_alpha_param]
+        alpha_lr = spec.alpha_lr if spec.alpha_lr is not None else spec.lr
+        self.alpha_opt = torch.optim.Adam(alphas, lr=alpha_lr, fused=True)
         self._critic_params = list(self.critic.parameters())
         self._target_params = list(self.target.parameters())
 
