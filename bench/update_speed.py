@@ -14,6 +14,7 @@ implementation runs) and compared with the rate of a large torch.mm measured in 
 
     python bench/update_speed.py                     # paper sizes, 2 threads
     python bench/update_speed.py --rounds 3 --seconds 5 --threads 1
+    OMP_WAIT_POLICY=ACTIVE python bench/update_speed.py --out bench/results/update_speed_active.json
 """
 
 from __future__ import annotations
@@ -217,7 +218,8 @@ GEMM_OPS = {"aten::mm", "aten::bmm", "aten::baddbmm", "aten::addmm", "aten::matm
 
 
 def gemm_share(update, batch: dict[str, torch.Tensor], n: int = 5) -> dict[str, float]:
-    """Share of the update's operator time spent in GEMMs, and the top other operators."""
+    """Share of the update's operator time spent in GEMMs, the GEMMs' own time per update
+    (what an update would cost if nothing but its GEMMs ran), and the top other operators."""
     from torch.profiler import ProfilerActivity, profile
 
     update(batch)
@@ -232,6 +234,7 @@ def gemm_share(update, batch: dict[str, torch.Tensor], n: int = 5) -> dict[str, 
     )
     return {
         "gemm_share": gemm / total,
+        "gemm_ms_per_update": gemm / n / 1e3,
         "top_other_ops": {e.key: e.self_cpu_time_total / total for e in others[:6]},
     }
 
@@ -247,7 +250,6 @@ def main() -> None:
     p.add_argument("--rounds", type=int, default=5)
     p.add_argument("--seconds", type=float, default=4.0, help="per implementation per round")
     p.add_argument("--out", type=Path, default=RESULTS / "update_speed.json")
-    p.add_argument("--profile", action="store_true", help="also break ours down by operator")
     args = p.parse_args()
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
@@ -322,8 +324,10 @@ def main() -> None:
         / med["mm_gflops_per_cpu_s"],
         "replay_buffer_nbytes_1e6": ReplayBuffer(1_000_000, o, d, spec.max_calls).nbytes,
     }
-    if args.profile:
-        result["ours_profile"] = gemm_share(lambda bt: agent.update(bt, 1000), batch)
+    prof = gemm_share(lambda bt: agent.update(bt, 1000), batch)
+    result["ours_profile"] = prof
+    result["ours_gemm_only_gflops"] = f_ours / (prof["gemm_ms_per_update"] / 1e3) / 1e9
+    result["ours_gemm_only_fraction_of_mm"] = result["ours_gemm_only_gflops"] / med["mm_gflops"]
     print(json.dumps({key: v for key, v in result.items() if key != "rounds"}, indent=1))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=1) + "\n")
@@ -363,6 +367,10 @@ def summary(r: dict) -> str:
         lines += [
             f"Operator time of our update: GEMMs {100 * prof['gemm_share']:.0f}%; "
             f"largest others: {top}.",
+            f"The update's GEMMs alone take {prof['gemm_ms_per_update']:.1f} ms (profiled): "
+            f"{r['ours_gemm_only_gflops']:.1f} GFLOP/s, "
+            f"{100 * r['ours_gemm_only_fraction_of_mm']:.0f}% of the torch.mm rate. That is the "
+            "ceiling of any implementation that issues these GEMMs, whatever it does around them.",
             "",
         ]
     return "\n".join(lines)

@@ -19,13 +19,7 @@ from maple_cli.spec.schema import AgentSpec
 OBS, B = 3, 6
 
 
-@pytest.fixture(autouse=True)
-def _one_torch_thread():
-    """Small networks: one thread is fastest on the shared 2 cores; restore it after."""
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def _mlp(ws: list[np.ndarray], bs: list[np.ndarray], x: np.ndarray) -> np.ndarray:
