@@ -37,61 +37,6 @@ def _init_layer(
             b.uniform_(-last_init, last_init, generator=gen)
 
 
-class _ReluStack(torch.autograd.Function):
-    """z_i = h_{i-1} W_i + b_i, h_i = relu(z_i) (not after the last layer), backward by hand.
-
-    Autograd's backward of baddbmm + relu_ allocates a fresh tensor for every ReLU mask and
-    runs the critics' width-1 last layer as a GEMM; here each mask is applied in place and a
-    width-1 layer's input gradient is a broadcast product. Gradients are computed only for
-    the inputs that need them (detached weights get none). A bias may be [n, 1, out] or a
-    full [n, N, out] term (all_primitives passes its per-row first-layer offset that way).
-    """
-
-    @staticmethod
-    def forward(ctx, x: torch.Tensor, n_layers: int, *wb: torch.Tensor) -> torch.Tensor:
-        ws, bs = wb[:n_layers], wb[n_layers:]
-        shared = x.dim() == 2
-        h = x.expand(ws[0].shape[0], *x.shape) if shared else x
-        inputs = []
-        for i, (w, b) in enumerate(zip(ws, bs, strict=True)):
-            inputs.append(h)
-            h = torch.baddbmm(b, h, w)
-            if i < n_layers - 1:
-                h = h.relu_()
-        ctx.shared, ctx.n_layers = shared, n_layers
-        ctx.bias_full = [b.shape[1] != 1 for b in bs]
-        ctx.save_for_backward(*inputs, *ws)
-        return h
-
-    @staticmethod
-    @torch.autograd.function.once_differentiable
-    def backward(ctx, g: torch.Tensor) -> tuple[torch.Tensor | None, ...]:
-        n_layers = ctx.n_layers
-        inputs, ws = ctx.saved_tensors[:n_layers], ctx.saved_tensors[n_layers:]
-        need_x, need = ctx.needs_input_grad[0], ctx.needs_input_grad[2:]
-        d_w, d_b = [None] * n_layers, [None] * n_layers
-        g = g.contiguous()
-        for i in reversed(range(n_layers)):
-            h, w = inputs[i], ws[i]
-            if need[i]:
-                d_w[i] = torch.bmm(h.transpose(1, 2), g)
-            if need[n_layers + i]:
-                d_b[i] = g if ctx.bias_full[i] else g.sum(1, keepdim=True)
-            if i == 0 and not need_x:
-                break
-            wt = w.transpose(1, 2)
-            g = g * wt if w.shape[2] == 1 else torch.bmm(g, wt)
-            if i > 0:  # h = relu(z): dz = dh where h > 0, in place
-                torch.ops.aten.threshold_backward.grad_input(g, h, 0.0, grad_input=g)
-        d_x = (g.sum(0) if ctx.shared else g) if need_x else None
-        return (d_x, None, *d_w, *d_b)
-
-
-def relu_stack(x: torch.Tensor, ws: list[torch.Tensor], bs: list[torch.Tensor]) -> torch.Tensor:
-    """Stacked ReLU MLP: x [N, in] (shared) or [n, N, in], weights [n, a, b] -> [n, N, out]."""
-    return _ReluStack.apply(x, len(ws), *ws, *bs)
-
-
 class StackedMLP(nn.Module):
     """`n` independent ReLU MLPs of one shape, evaluated together with batched matmuls."""
 
@@ -117,10 +62,16 @@ class StackedMLP(nn.Module):
 
     def forward(self, x: torch.Tensor, frozen: bool = False) -> torch.Tensor:
         """x [N, in] (shared by every network) or [n, N, in] -> [n, N, out]."""
-        ws, bs = list(self.weights), list(self.biases)
-        if frozen:
-            ws, bs = [w.detach() for w in ws], [b.detach() for b in bs]
-        return relu_stack(x, ws, bs)
+        if x.dim() == 2:
+            x = x.expand(self.n, *x.shape)
+        last = len(self.weights) - 1
+        for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
+            if frozen:
+                w, b = w.detach(), b.detach()
+            x = torch.baddbmm(b, x, w)
+            if i < last:
+                x = x.relu_()  # in place: baddbmm's backward does not need its output
+        return x
 
     def forward_one(self, x: torch.Tensor, j: int) -> torch.Tensor:
         """Network j alone on x [N, in] -> [N, out]."""
@@ -173,9 +124,9 @@ class TwinCritic(nn.Module):
     ) -> torch.Tensor:
         """Q of the batch's own (a, x): obs [B, O], action [B] int64, params [B, d] -> [2, B]."""
         onehot = F.one_hot(action, self.k).to(obs.dtype)
-        x = torch.cat([obs, onehot, params], dim=1)
-        ws, bs = [self.w1, *self.rest.weights], [self.b1, *self.rest.biases]
-        return relu_stack(x, ws, bs).squeeze(-1)
+        x = torch.cat([obs, onehot, params], dim=1).expand(2, -1, -1)
+        h = torch.baddbmm(self.b1, x, self.w1).relu_()
+        return self.rest(h).squeeze(-1)
 
     def all_primitives(
         self, obs: torch.Tensor, params: torch.Tensor, frozen: bool = False
@@ -192,10 +143,9 @@ class TwinCritic(nn.Module):
         base = (hs.unsqueeze(1) + w_a.unsqueeze(2)).view(2, k * batch, -1)  # [2, k B, H]
         if n == 1:  # one x for every primitive
             params = params.expand(k, -1, -1)
-        ws, bs = [w_x, *self.rest.weights], [base, *self.rest.biases]
-        if frozen:
-            ws, bs = [w.detach() for w in ws], [b.detach() for b in bs]
-        return relu_stack(params.reshape(k * batch, -1), ws, bs).view(2, k, batch)
+        x = params.reshape(1, k * batch, -1).expand(2, -1, -1)
+        h = torch.baddbmm(base, x, w_x).relu_()
+        return self.rest(h, frozen=frozen).view(2, k, batch)
 
 
 def tanh_gaussian(
