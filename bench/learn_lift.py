@@ -75,6 +75,7 @@ def summarise(
         "command": f"maple run specs/lift.yaml --baseline B --budget {budget} "
         + " ".join(f"--set {s}" for s in extra),
         "budget": budget,
+        "sets": list(extra),
         "seed": seed,
         "machine": f"{platform.machine()}, {os.cpu_count()} CPUs (shared), torch 1 thread",
         "threshold": THRESHOLD,
@@ -110,7 +111,8 @@ def plot(summary: dict, path: Path) -> None:
         ax.set_xlabel("atomic steps (thousands)")
         ax.grid(alpha=0.3)
         ax.legend()
-    fig.suptitle(f"Lift, budget '{summary['budget']}', seed {summary['seed']}")
+    sets = "".join(f", {x}" for x in summary.get("sets", []))
+    fig.suptitle(f"Lift, budget '{summary['budget']}'{sets}, seed {summary['seed']}")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -15,6 +15,7 @@ implementation runs) and compared with the rate of a large torch.mm measured in 
     python bench/update_speed.py                     # paper sizes, 2 threads
     python bench/update_speed.py --rounds 3 --seconds 5 --threads 1
     OMP_WAIT_POLICY=ACTIVE python bench/update_speed.py --out bench/results/update_speed_active.json
+    python bench/update_speed.py --device cuda --out bench/results/update_speed_cuda.json
 """
 
 from __future__ import annotations
@@ -189,16 +190,24 @@ class ReferencePattern:
 
 
 # ------------------------------------------------------------------ timing
+def sync() -> None:
+    """Wait for queued GPU work, so that wall-clock timings cover it (no-op on the CPU)."""
+    if torch.cuda.is_available() and torch.cuda.is_initialized():
+        torch.cuda.synchronize()
+
+
 def mm_rate(n: int = 4096, reps: int = 6) -> tuple[float, float, float]:
     """fp32 torch.mm rate on n x n matrices (FLOP/s): best single product, sustained over
     all `reps`, and per CPU-second of this process (robust to other processes' load)."""
     a, b = torch.randn(n, n), torch.randn(n, n)
     a @ b
+    sync()
     best = 0.0
     t0, c0 = time.perf_counter(), time.process_time()
     for _ in range(reps):
         t = time.perf_counter()
         a @ b
+        sync()
         best = max(best, 2 * n**3 / (time.perf_counter() - t))
     flops = reps * 2 * n**3
     return best, flops / (time.perf_counter() - t0), flops / (time.process_time() - c0)
@@ -207,10 +216,14 @@ def mm_rate(n: int = 4096, reps: int = 6) -> tuple[float, float, float]:
 def rate(update, batch: dict[str, torch.Tensor], seconds: float) -> tuple[float, float]:
     """Updates per second of wall time and per CPU-second, over at least `seconds`."""
     update(batch)
+    sync()
     n, t0, c0 = 0, time.perf_counter(), time.process_time()
     while n < 3 or time.perf_counter() - t0 < seconds:
         update(batch)
         n += 1
+        if n % 10 == 0:
+            sync()
+    sync()
     return n / (time.perf_counter() - t0), n / (time.process_time() - c0)
 
 
@@ -250,13 +263,17 @@ def main() -> None:
     p.add_argument("--rounds", type=int, default=5)
     p.add_argument("--seconds", type=float, default=4.0, help="per implementation per round")
     p.add_argument("--out", type=Path, default=RESULTS / "update_speed.json")
+    p.add_argument(
+        "--device", default="cpu", choices=["cpu", "cuda"],
+        help="cuda: both implementations and the mm rate on the GPU (fp32, TF32 off)",
+    )  # fmt: skip
     args = p.parse_args()
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
+    device = torch.device(args.device)
     b, o, k, d, h = args.batch, args.obs, args.k, args.d, list(args.hidden)
     spec = AgentSpec(hidden_sizes=h, batch_size=b)
-    agent = make_agent(o, [d] * k, spec, device=torch.device("cpu"), seed=0)
-    ref = ReferencePattern(o, k, d, h, spec)
+    agent = make_agent(o, [d] * k, spec, device=device, seed=0)
     g = torch.Generator().manual_seed(0)
     batch = {
         "obs": torch.randn(b, o, generator=g),
@@ -268,6 +285,11 @@ def main() -> None:
         "reward": torch.randn(b, generator=g),
         "done": (torch.rand(b, generator=g) < 0.05).float(),
     }
+    batch = {key: v.to(device) for key, v in batch.items()}
+    if device.type == "cuda":
+        torch.backends.cuda.matmul.allow_tf32 = False  # fp32 rates, as on the CPU
+        torch.set_default_device(device)  # the reference pattern's networks, the mm rate
+    ref = ReferencePattern(o, k, d, h, spec)
     f_ours, f_ref = ours_flops(b, o, k, d, h), reference_flops(b, o, k, d, h)
     load_before = os.getloadavg()
     rows = []
@@ -324,10 +346,12 @@ def main() -> None:
         / med["mm_gflops_per_cpu_s"],
         "replay_buffer_nbytes_1e6": ReplayBuffer(1_000_000, o, d, spec.max_calls).nbytes,
     }
-    prof = gemm_share(lambda bt: agent.update(bt, 1000), batch)
-    result["ours_profile"] = prof
-    result["ours_gemm_only_gflops"] = f_ours / (prof["gemm_ms_per_update"] / 1e3) / 1e9
-    result["ours_gemm_only_fraction_of_mm"] = result["ours_gemm_only_gflops"] / med["mm_gflops"]
+    result["device"] = torch.cuda.get_device_name() if device.type == "cuda" else "cpu"
+    if device.type == "cpu":  # the CPU profiler's op times are not GPU kernel times
+        prof = gemm_share(lambda bt: agent.update(bt, 1000), batch)
+        result["ours_profile"] = prof
+        result["ours_gemm_only_gflops"] = f_ours / (prof["gemm_ms_per_update"] / 1e3) / 1e9
+        result["ours_gemm_only_fraction_of_mm"] = result["ours_gemm_only_gflops"] / med["mm_gflops"]
     print(json.dumps({key: v for key, v in result.items() if key != "rounds"}, indent=1))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=1) + "\n")
@@ -340,7 +364,7 @@ def summary(r: dict) -> str:
     lines = [
         f"# Update speed: batch {s['batch']}, obs {s['obs']}, k {s['k']}, d {s['d']}, "
         f"hidden {s['hidden']}, {r['threads']} thread(s) (OMP_WAIT_POLICY "
-        f"{r['omp_wait_policy']}), torch {r['torch']}",
+        f"{r['omp_wait_policy']}), torch {r['torch']}, device {r.get('device', 'cpu')}",
         "",
         f"Load average before / after: {r['load_avg_before'][0]:.2f} / "
         f"{r['load_avg_after'][0]:.2f} (1 min).",

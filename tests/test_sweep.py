@@ -175,6 +175,7 @@ def ray_cluster():
         ray.shutdown()
 
 
+@pytest.mark.timeout(600)  # Ray nices its workers: under load this once took over 300 s
 def test_ray_sweep_on_a_real_local_cluster(ray_cluster: str, tmp_path: Path) -> None:
     runs = tmp_path / "runs"
     res = sweep(*GRID, "--backend", "ray", "--address", ray_cluster, "--runs-dir", str(runs),
