@@ -142,7 +142,13 @@ def main() -> int:
     args = ap.parse_args()
 
     spec_name = "lift"
-    baselines = tuple(args.baselines)
+    launch = tuple(dict.fromkeys(args.baselines))
+    # The summary shows every baseline with a run folder, so a one-baseline run adds to it.
+    seed_dir = f"seed_{args.seed}"
+    baselines = tuple(
+        b for b in BASELINES
+        if b in launch or (args.runs_dir / spec_name / b / seed_dir).is_dir()
+    )  # fmt: skip
     if args.plot_only:
         write(
             summarise(args.runs_dir, spec_name, args.budget, args.seed, args.sets, baselines),
@@ -151,7 +157,7 @@ def main() -> int:
         return 0
     env = {**os.environ, "MUJOCO_GL": "egl", "OMP_NUM_THREADS": "1"}
     procs = {}
-    for b in baselines:
+    for b in launch:
         cmd = [sys.executable, "-m", "maple_cli", "run", "specs/lift.yaml", "--baseline", b,
                "--budget", args.budget, "--seed", str(args.seed), "--runs-dir",
                str(args.runs_dir), "--resume", "--threads", "1"]  # fmt: skip

@@ -132,7 +132,7 @@ class ReferencePattern:
     def _params(self, obs: torch.Tensor, ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """ParallelHybridPolicy: every head on every row, then each row's own head picked."""
         outs = torch.stack([head(obs) for head in self.heads], dim=1)
-        out = outs[torch.arange(obs.shape[0]), ids]
+        out = outs[torch.arange(obs.shape[0], device=obs.device), ids]
         mean, log_std = out[:, : self.d], out[:, self.d :].clamp(-20, 2)
         std = log_std.exp()
         u = mean + std * torch.randn_like(mean)
@@ -148,7 +148,7 @@ class ReferencePattern:
         # policy and alpha losses: every (s, primitive) pair, i.e. the batch tiled k times
         logp_s = F.log_softmax(self.task(obs).clamp(-10, 10), -1).reshape(-1)
         obs_t = obs.repeat_interleave(k, 0)
-        ids = torch.arange(k).repeat(b)
+        ids = torch.arange(k, device=obs.device).repeat(b)
         x, logp_p = self._params(obs_t, ids)
         actions = torch.cat([F.one_hot(ids, k).float(), x], 1)
 
@@ -196,10 +196,12 @@ def sync() -> None:
         torch.cuda.synchronize()
 
 
-def mm_rate(n: int = 4096, reps: int = 6) -> tuple[float, float, float]:
+def mm_rate(
+    n: int = 4096, reps: int = 6, device: torch.device | None = None
+) -> tuple[float, float, float]:
     """fp32 torch.mm rate on n x n matrices (FLOP/s): best single product, sustained over
     all `reps`, and per CPU-second of this process (robust to other processes' load)."""
-    a, b = torch.randn(n, n), torch.randn(n, n)
+    a, b = torch.randn(n, n, device=device), torch.randn(n, n, device=device)
     a @ b
     sync()
     best = 0.0
@@ -288,13 +290,13 @@ def main() -> None:
     batch = {key: v.to(device) for key, v in batch.items()}
     if device.type == "cuda":
         torch.backends.cuda.matmul.allow_tf32 = False  # fp32 rates, as on the CPU
-        torch.set_default_device(device)  # the reference pattern's networks, the mm rate
-    ref = ReferencePattern(o, k, d, h, spec)
+    with device:  # the reference pattern's networks and temperatures
+        ref = ReferencePattern(o, k, d, h, spec)
     f_ours, f_ref = ours_flops(b, o, k, d, h), reference_flops(b, o, k, d, h)
     load_before = os.getloadavg()
     rows = []
     for r in range(args.rounds):
-        mm_best, mm_sus, mm_cpu = mm_rate()
+        mm_best, mm_sus, mm_cpu = mm_rate(device=device)
         ours, ours_cpu = rate(lambda bt: agent.update(bt, 1000), batch, args.seconds)
         theirs, theirs_cpu = rate(ref.update, batch, args.seconds)
         rows.append(
@@ -361,6 +363,7 @@ def main() -> None:
 def summary(r: dict) -> str:
     """The result as a short Markdown table (written next to the JSON)."""
     s = r["sizes"]
+    cpu = r.get("device", "cpu") == "cpu"  # per CPU-second figures mean nothing on a GPU
     lines = [
         f"# Update speed: batch {s['batch']}, obs {s['obs']}, k {s['k']}, d {s['d']}, "
         f"hidden {s['hidden']}, {r['threads']} thread(s) (OMP_WAIT_POLICY "
@@ -377,11 +380,11 @@ def summary(r: dict) -> str:
         f"{r['reference_updates_per_s']:.2f} |",
         f"| achieved GFLOP/s | {r['ours_gflops']:.1f} | {r['reference_gflops']:.1f} |",
         "",
-        f"Speed-up (median of per-round ratios): {r['speedup_median']:.2f}x; per CPU-second: "
-        f"{r['speedup_per_cpu_s']:.2f}x.",
+        f"Speed-up (median of per-round ratios): {r['speedup_median']:.2f}x"
+        + (f"; per CPU-second: {r['speedup_per_cpu_s']:.2f}x." if cpu else "."),
         f"torch.mm 4096 rate: {r['mm_gflops_median']:.1f} GFLOP/s (median of per-round best); "
-        f"ours reaches {100 * r['ours_fraction_of_mm']:.0f}% of it "
-        f"({100 * r['ours_fraction_of_mm_per_cpu_s']:.0f}% per CPU-second).",
+        f"ours reaches {100 * r['ours_fraction_of_mm']:.0f}% of it"
+        + (f" ({100 * r['ours_fraction_of_mm_per_cpu_s']:.0f}% per CPU-second)." if cpu else "."),
         f"Replay buffer, 1e6 calls at these sizes: {r['replay_buffer_nbytes_1e6'] / 1e6:.0f} MB.",
         "",
     ]

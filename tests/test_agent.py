@@ -215,8 +215,13 @@ def test_temperatures_start_at_init_alpha_and_step_at_alpha_lr(alpha_lr: float |
     env = ToyPAMDP()
     spec = _spec(lr=1e-4, alpha_lr=alpha_lr, init_alpha=0.2)
     agent = make_agent(env.obs_dim, env.param_dims, spec, device=CPU, seed=0)
+    before = [agent.log_alpha_task.item(), agent.log_alpha_param.item()]
+    w_before = agent.critic.w1.detach().clone()
     stats = agent.update(_one_batch(env), 0)
     assert stats["alpha_task"] == pytest.approx(0.2) and stats["alpha_param"] == pytest.approx(0.2)
     step = alpha_lr if alpha_lr is not None else spec.lr
-    for log_alpha in (agent.log_alpha_task, agent.log_alpha_param):
-        assert abs(log_alpha.item() - math.log(0.2)) == pytest.approx(step, rel=1e-3)
+    for log_alpha, b in zip((agent.log_alpha_task, agent.log_alpha_param), before, strict=True):
+        assert abs(log_alpha.item() - b) == pytest.approx(step, rel=1e-3)
+    # the networks keep lr: the largest first Adam step of a critic weight is lr
+    w_step = (agent.critic.w1.detach() - w_before).abs().max().item()
+    assert w_step == pytest.approx(spec.lr, rel=1e-2)

@@ -191,13 +191,13 @@ class AgentSpec(Strict):
     """maple: parameters conditioned on the primitive; flat: primitive and parameters sampled
     independently; open_loop: the task policy sees only the call index within the episode."""
     hidden_sizes: list[int] = Field(default_factory=lambda: [256, 256])
-    lr: float = Field(3e-5, gt=0)
+    lr: float = Field(3e-5, gt=0, allow_inf_nan=False)
     """Adam learning rate of all networks (and of both temperatures unless alpha_lr is set)."""
-    alpha_lr: float | None = Field(None, gt=0)
+    alpha_lr: float | None = Field(None, gt=0, allow_inf_nan=False)
     """Adam learning rate of the two log-temperatures; null means lr (paper). Short budgets
     need it higher than lr: log alpha moves about alpha_lr per step, so the paper's 3e-5
     takes ~100k steps to move alpha by e^3."""
-    init_alpha: float = Field(1.0, gt=0)
+    init_alpha: float = Field(1.0, gt=0, allow_inf_nan=False)
     """Initial value of both temperatures (the reference: log alpha = 0, alpha = 1)."""
     batch_size: int = Field(1024, gt=0)
     buffer_size: int = Field(1_000_000, gt=0)
