@@ -30,7 +30,7 @@ budgets:
     # affordance penalty). Measured: bench/results/learn_lift_v1.json (lr 3e-4, phase on),
     # learn_lift_v2.json (+ reward_scale 0.1), learn_lift_v3.json (phase off).
     # With the temperatures on their own rate (agent.alpha_lr 1e-3), lr 3e-4 reached >= 80%
-    # on seed 0 (90% final) but not on seed 1, and lr 3e-5 stayed at 0%
+    # on seed 0 (90% final; 5% without alpha_lr) but not on seeds 1 and 2, and lr 3e-5 stayed at 0%
     # (bench/results/learn_lift_lr*_alr1e-3.json), so quick keeps lr 1e-3.
     overrides:
       agent:
