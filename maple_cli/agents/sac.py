@@ -134,7 +134,7 @@ class Agent:
         self.actor_opt = torch.optim.Adam(actor_params, **kw)
         alphas = [self.log_alpha_task, self.log_alpha_param]
         alpha_lr = spec.alpha_lr if spec.alpha_lr is not None else spec.lr
-        self.alpha_opt = torch.optim.Adam(alphas, lr=alpha_lr, fused=True)
+        self.alpha_opt = torch.optim.Adam(alphas, **{**kw, "lr": alpha_lr})
         self._critic_params = list(self.critic.parameters())
         self._target_params = list(self.target.parameters())
 

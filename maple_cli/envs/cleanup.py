@@ -26,7 +26,7 @@ from robosuite.models.objects import BoxObject, CompositeObject
 from robosuite.models.tasks import ManipulationTask
 from robosuite.utils.mjcf_utils import add_to_dict
 
-from maple_cli.envs.table_task import TableTopTask
+from maple_cli.envs.table_task import TableTopTask, table_arena
 
 BIN_REL_XY = np.array([-0.175, -0.175])
 BIN_FLOOR_HALF = np.array([0.1, 0.15, 0.02])
@@ -132,7 +132,7 @@ class Cleanup(TableTopTask):
     # ----- model -----
     def _load_model(self) -> None:
         super()._load_model()
-        arena = self._table_arena()
+        arena = table_arena(self)
         # The push target's success disk, drawn on the table top (visual only, no contact).
         corner = np.array([*CORNER_REL_XY, self.table_full_size[2] / 2 + 0.0005])
         arena.table_body.append(

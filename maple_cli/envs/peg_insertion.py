@@ -31,7 +31,7 @@ from robosuite.utils.mjcf_utils import add_to_dict
 from robosuite.utils.observables import sensor
 
 from maple_cli.envs.cleanup import look_at_camera, quat_yaw_wxyz, yaw_quat_wxyz
-from maple_cli.envs.table_task import TableTopTask
+from maple_cli.envs.table_task import TableTopTask, table_arena
 
 HOLE_REL = np.array([0.0, -0.30, 0.10])
 """Hole centre relative to the table top centre."""
@@ -143,7 +143,7 @@ class PegInsertion(TableTopTask):
     # ----- model -----
     def _load_model(self) -> None:
         super()._load_model()
-        arena = self._table_arena()
+        arena = table_arena(self)
 
         self.hole_pos = self.table_offset + HOLE_REL
         arena.worldbody.append(

@@ -60,10 +60,6 @@ class TableTopTask(ManipulationEnv):
             )
         return observables
 
-    def _table_arena(self) -> TableArena:
-        """Place the robot at the table and build the arena, as robosuite's Lift does."""
-        return table_arena(self)
-
 
 def table_arena(env: ManipulationEnv) -> TableArena:
     """Place env's robot at its table and build the TableArena from env's table settings
