@@ -171,10 +171,6 @@ class Runner:
         random.seed(spec.seed)
         np.random.seed(spec.seed % 2**32)
         torch.manual_seed(spec.seed)
-        if self.env is None:
-            from maple_cli.envs import build_env
-
-            self.env = build_env(spec)
         env = self.env
         self.agent = make_agent(
             env.obs_dim, list(env.param_dims), spec.agent, device=self.device, seed=spec.seed
@@ -278,15 +274,28 @@ class Runner:
 
     # ----------------------------------------------------------------------------- loop
     def run(self, resume: bool = False) -> dict[str, Any] | None:
-        """Train to the end (returns final.json's content) or to a stop request (None)."""
-        self.folder.mkdir(parents=True, exist_ok=True)
-        started = None
-        state = None
-        if resume and (self.folder / "run.json").is_file():
-            started = rf.read_json(self.folder / "run.json").get("started")
-            state = rf.load_checkpoint(self.folder)
-        self._start_info(started)
-        rf.atomic_write_bytes(self.folder / "spec.yaml", rf.spec_to_yaml(self.spec).encode())
+        """Train to the end (returns final.json's content) or to a stop request (None).
+
+        The environment is built first: a spec error found only there (an unknown task, a
+        keypoint the task lacks) raises SpecError before anything is written.
+        """
+        if self.env is None:
+            from maple_cli.envs import build_env
+
+            self.env = build_env(self.spec)
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+            started = None
+            state = None
+            if resume and (self.folder / "run.json").is_file():
+                started = rf.read_json(self.folder / "run.json").get("started")
+                state = rf.load_checkpoint(self.folder)
+            self._start_info(started)
+            spec_yaml = rf.spec_to_yaml(self.spec).encode()
+            rf.atomic_write_bytes(self.folder / "spec.yaml", spec_yaml)
+        except BaseException:
+            self._close()
+            raise
         try:
             self._build()
             if state is not None:

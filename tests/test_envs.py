@@ -166,3 +166,34 @@ def test_bad_task_names_are_spec_errors(override: str, message: str) -> None:
     spec = load_spec(ROOT / "specs/lift.yaml", overrides=[override])
     with pytest.raises(SpecError, match=message):
         build_env(spec)
+
+
+def test_a_task_of_your_own_is_imported_by_module(tmp_path: Path, monkeypatch) -> None:
+    """task.module imports a user's task; it is then listed and built like a built-in one."""
+    from maple_cli.envs.factory import known_tasks
+
+    (tmp_path / "user_tasks_mod.py").write_text(
+        "from maple_cli.envs.tasks import MapleLift\n\n\nclass UserLift(MapleLift):\n    pass\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    spec = load_spec(
+        ROOT / "specs/lift.yaml", overrides=["task.env=UserLift", "task.module=user_tasks_mod"]
+    )
+    env = build_env(spec)
+    try:
+        obs = env.reset(0)
+        assert obs.shape == (env.obs_dim,) and "cube" in env.points()
+    finally:
+        env.close()
+    paper = {"Lift", "Door", "PickPlaceCan", "Wipe", "Stack", "NutAssemblyRound"}
+    known = set(known_tasks())
+    assert paper | {"Cleanup", "PegInsertion", "UserLift"} <= known
+    assert not any(name.startswith("Maple") for name in known)
+
+
+def test_a_task_module_that_does_not_import_is_a_spec_error() -> None:
+    from maple_cli.spec.loader import SpecError
+
+    spec = load_spec(ROOT / "specs/lift.yaml", overrides=["task.module=no_such_mod_xyz"])
+    with pytest.raises(SpecError, match=r"task.module: cannot import 'no_such_mod_xyz'"):
+        build_env(spec)

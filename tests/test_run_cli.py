@@ -7,7 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-import torch
+import pytest
 from test_runner import toy_spec
 from toy_pamdp import ToyPAMDP
 from typer.testing import CliRunner
@@ -37,7 +37,6 @@ def maple(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
 
 def finished_toy_run(runs: Path, name: str = "lift", seed: int = 0) -> Path:
     """A finished run folder where `maple run specs/lift.yaml` would write."""
-    torch.set_num_threads(1)
     spec = toy_spec(train={"epochs": 1}, eval={"every": 1, "final_episodes": 2})
     spec = spec.model_copy(update={"name": name, "seed": seed})
     folder = runs / name / "maple" / f"seed_{seed}"
@@ -82,3 +81,22 @@ def test_bad_spec_exits_2_with_file_line(tmp_path: Path) -> None:
     )
     assert out.exit_code == 2 and "--set agent.lr=-1" in out.stderr, out.stderr
     assert not (tmp_path / "lift").exists()
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("task.env=NoSuchTask", "task.env: unknown task 'NoSuchTask'"),
+        ("task.module=no_such_mod_xyz", "task.module: cannot import 'no_such_mod_xyz'"),
+    ],
+)
+def test_spec_errors_found_by_the_task_exit_2_and_write_nothing(
+    tmp_path: Path, override: str, message: str
+) -> None:
+    """Errors only the environment build can see are still spec errors: exit 2, no folder."""
+    out = maple_in_process(
+        "run", "specs/lift.yaml", "--set", override, "--runs-dir", str(tmp_path), "--no-progress"
+    )
+    assert out.exit_code == 2, out.stderr
+    assert message in out.stderr and "Traceback" not in out.stderr, out.stderr
+    assert list(tmp_path.iterdir()) == []

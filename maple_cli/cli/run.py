@@ -156,6 +156,8 @@ def run(
         fail([f"{folder}: aborted without a checkpoint past the last one"], INTERRUPTED)
     except RunFolderError as exc:
         fail([str(exc)])
+    except SpecError as exc:  # found while building the task; nothing was written
+        fail(exc.errors)
     except Exception as exc:  # runtime failure: one line here, the traceback in error.log
         fail([f"{type(exc).__name__}: {exc} (traceback in {folder / 'error.log'})"], RUNTIME_ERROR)
     finally:

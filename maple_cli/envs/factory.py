@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import importlib
+
 import robosuite
 
 from maple_cli.envs.controller import osc_config
@@ -14,6 +16,15 @@ from maple_cli.spec.schema import ExperimentSpec
 
 ROBOSUITE_HORIZON = 10**7
 """robosuite's own horizon: never reached; the PAMDP counts the episode budget itself."""
+
+
+def known_tasks() -> list[str]:
+    """Every task.env name that works: maple's wrappers of robosuite's tasks, then any
+    registered robosuite task with maple_points() (Cleanup, PegInsertion, a user's own)."""
+    registered = getattr(robosuite.environments.base, "REGISTERED_ENVS", {})
+    wrappers = set(TASKS.values())
+    own = {n for n, c in registered.items() if hasattr(c, "maple_points") and c not in wrappers}
+    return sorted(set(TASKS) | own)
 
 
 def make_robosuite_env(spec: ExperimentSpec, render: bool = False):
@@ -34,10 +45,20 @@ def make_robosuite_env(spec: ExperimentSpec, render: bool = False):
         hard_reset=False,
     )
     kwargs.update(task.kwargs)
+    if task.module is not None:
+        try:
+            importlib.import_module(task.module)
+        except Exception as e:
+            raise SpecError(
+                [
+                    f"task.module: cannot import '{task.module}' ({type(e).__name__}: {e}); "
+                    "install it or put its folder on PYTHONPATH"
+                ]
+            ) from None
     cls = TASKS.get(task.env)
     if cls is not None:
         return cls(**kwargs)
-    known = sorted(set(TASKS) | {"Cleanup", "PegInsertion"})
+    known = known_tasks()
     registered = getattr(robosuite.environments.base, "REGISTERED_ENVS", {})
     if task.env not in registered:
         raise SpecError([f"task.env: unknown task '{task.env}' (known: {', '.join(known)})"])

@@ -40,6 +40,9 @@ class TaskSpec(Strict):
 
     env: str
     """robosuite environment name (Lift, Door, ...) or one of ours (Cleanup, PegInsertion)."""
+    module: str | None = None
+    """Python module to import first, for a task of your own (e.g. my_lab.tasks): its
+    robosuite environment class registers on import and needs a maple_points() method."""
     kwargs: dict[str, Any] = Field(default_factory=dict)
     """Extra keyword arguments for the environment's constructor."""
     robot: str = "Panda"
