@@ -53,7 +53,9 @@ def run_json(runs: Path, key: str) -> dict:
 
 
 def test_dry_run_json_lists_the_grid(tmp_path: Path) -> None:
-    res = sweep(*GRID, "--runs-dir", str(tmp_path), "--dry-run", "--json", *TINY)
+    res = sweep(
+        *GRID, "--runs-dir", str(tmp_path), "--dry-run", "--json", "--cpus-per-run", "2", *TINY
+    )
     assert res.returncode == 0, res.stderr
     doc = json.loads(res.stdout)
     assert {r["key"] for r in doc["grid"]} == KEYS
@@ -66,6 +68,7 @@ def test_dry_run_json_lists_the_grid(tmp_path: Path) -> None:
         "--baseline atomic --seed 1" in cmd
         and "--budget smoke" in cmd
         and "--set task.horizon=10" in cmd
+        and "--threads 2" in cmd  # the run's torch uses the CPUs it holds
     )
     assert not any(tmp_path.iterdir()), "a dry run writes nothing"
 

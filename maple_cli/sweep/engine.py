@@ -23,7 +23,7 @@ from rich.text import Text
 
 from maple_cli.sweep.backends import BackendError, LocalBackend, RayBackend
 from maple_cli.sweep.grid import Grid, RunItem
-from maple_cli.sweep.job import RUN_COMMAND, make_job, read_run_json, run_status
+from maple_cli.sweep.job import RUN_COMMAND, Job, make_job, read_run_json, run_status
 from maple_cli.sweep.manifest import Manifest, log_path, now
 
 
@@ -82,20 +82,26 @@ def plan(grid: Grid, runs_dir: Path, resume: bool) -> list[Step]:
     return steps
 
 
+def _job(step: Step, grid: Grid, opts: Options) -> Job:
+    """The `maple run` of a step; its torch threads are the CPUs the run holds."""
+    return make_job(
+        step.item,
+        opts.runs_dir,
+        log_path(opts.runs_dir, step.item),
+        budget=grid.budget,
+        overrides=grid.overrides,
+        resume=step.action == "resume",
+        threads=max(1, int(opts.cpus_per_run)),
+        run_command=opts.run_command,
+    )
+
+
 def describe(grid: Grid, steps: list[Step], opts: Options) -> dict[str, Any]:
     """The dry-run listing: every cell, what would happen to it, and its command."""
     runs = []
     for step in steps:
         item = step.item
-        job = make_job(
-            item,
-            opts.runs_dir,
-            log_path(opts.runs_dir, item),
-            budget=grid.budget,
-            overrides=grid.overrides,
-            resume=step.action == "resume",
-            run_command=opts.run_command,
-        )
+        job = _job(step, grid, opts)
         runs.append(
             {
                 **item.describe(),
@@ -278,16 +284,7 @@ def run(grid: Grid, opts: Options, *, console: Console, command: list[str]) -> M
     old_term = _term_as_interrupt()
     try:
         for s in todo:
-            job = make_job(
-                s.item,
-                opts.runs_dir,
-                log_path(opts.runs_dir, s.item),
-                budget=grid.budget,
-                overrides=grid.overrides,
-                resume=s.action == "resume",
-                threads=max(1, int(opts.cpus_per_run)),
-                run_command=opts.run_command,
-            )
+            job = _job(s, grid, opts)
             gpus = _gpus(s.item, opts, backend)
             backend.submit(job, num_cpus=opts.cpus_per_run, num_gpus=gpus)
             open_keys.add(s.item.key)

@@ -50,7 +50,7 @@ def make_job(
     run_command: tuple[str, ...] = RUN_COMMAND,
 ) -> Job:
     argv = [*run_command, item.spec, "--baseline", item.baseline, "--seed", str(item.seed)]
-    argv += ["--runs-dir", str(runs_dir.resolve())]
+    argv += ["--runs-dir", str(runs_dir.resolve()), "--threads", str(threads)]
     if budget:
         argv += ["--budget", budget]
     for kv in overrides:
@@ -115,8 +115,8 @@ def execute(
     log = Path(job.log)
     log.parent.mkdir(parents=True, exist_ok=True)
     env = {**os.environ, **job.env}
-    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-        env.setdefault(var, str(job.threads))
+    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS"):  # the CPUs the run holds, no more
+        env[var] = str(job.threads)
     cmd = [sys.executable, *job.argv]
     started = time.time()
     host = socket.gethostname()
