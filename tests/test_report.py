@@ -223,6 +223,8 @@ def test_every_output_format(runs: Path, tmp_path: Path, cli: typer.Typer) -> No
     assert cells[("Lift", "maple")]["n"] == 3 and cells[("Lift", "maple")]["mean"] == 90.0
     assert doc["curves"]["Lift"]["maple"]["mean"] == [11.0, 21.0, 31.0]
     assert any("killed" in h for h in doc["health"])
+    r = CliRunner().invoke(cli, ["report", str(runs), "--json", "--no-files"])
+    assert r.exit_code == 0 and json.loads(r.stdout) == doc
 
     r = CliRunner().invoke(cli, ["report", str(runs), "-f", "csv", "--no-files"])
     rows = list(csv.DictReader(io.StringIO(r.stdout)))

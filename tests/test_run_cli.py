@@ -86,7 +86,7 @@ def test_bad_spec_exits_2_with_file_line(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("override", "message"),
     [
-        ("task.env=NoSuchTask", "task.env: unknown task 'NoSuchTask'"),
+        ("task.env=NoSuchTask", "--set task.env=NoSuchTask: task.env: unknown task 'NoSuch"),
         ("task.module=no_such_mod_xyz", "task.module: cannot import 'no_such_mod_xyz'"),
     ],
 )

@@ -195,6 +195,24 @@ def test_validate_ships_ok() -> None:
     assert result.stdout.count(": OK") == len(files)
 
 
+def test_validate_checks_the_task_name(tmp_path: Path) -> None:
+    """A task name is checked by validate too, located in the file that set it."""
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(f"extends: {ROOT / 'specs' / 'lift.yaml'}\nname: bad\ntask:\n  env: Lifft\n")
+    result = maple("validate", "specs/lift.yaml", str(bad))
+    assert result.returncode == 2
+    assert "specs/lift.yaml: OK (spec)" in result.stdout
+    assert f"{bad}:4:3: task.env: unknown task 'Lifft' (known: " in result.stdout, result.stdout
+
+
+def test_spec_show_uses_the_run_default_budget() -> None:
+    """`spec show` shows what `maple run` would use: the quick budget unless told."""
+    quick = yaml.safe_load(maple("spec", "show", "specs/lift.yaml").stdout)
+    paper = yaml.safe_load(maple("spec", "show", "specs/lift.yaml", "--budget", "paper").stdout)
+    assert quick["train"]["epochs"] < paper["train"]["epochs"]
+    assert paper["agent"]["lr"] == 3e-5
+
+
 def test_spec_show_non_atomic_and_bad_set() -> None:
     result = maple("spec", "show", "specs/peg_insertion.yaml", "--baseline", "non_atomic")
     assert result.returncode == 0, result.stderr

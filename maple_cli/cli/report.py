@@ -24,9 +24,12 @@ def report(
     top: int = typer.Option(3, "--top", min=1, help="Most frequent sketches shown per cell."),
     deep: bool = typer.Option(False, "--deep", help="Read every log segment to find damage."),
     no_files: bool = typer.Option(False, "--no-files", help="Print only; write nothing."),
+    as_json: bool = typer.Option(False, "--json", help="Same as --format json."),
 ) -> None:
     """Success table (tasks x methods, mean ± std over seeds), learning curves, task
     sketches, f_comp and the sweep's health."""
+    if as_json:
+        fmt = "json"
     if fmt not in FORMATS:
         fail([f"--format '{fmt}' is not one of {', '.join(FORMATS)}"])
     if not runs_dir.is_dir():

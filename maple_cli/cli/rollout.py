@@ -21,7 +21,7 @@ def rollout(
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
 ) -> None:
     """Run a plan for N seeded episodes: success rate, task reward, atomic steps, sketches."""
-    from maple_cli.spec.loader import SpecError, load_spec
+    from maple_cli.spec.loader import SpecError, load_spec, locate_errors, resolve_spec
 
     try:
         resolved = load_spec(spec, overrides=sets)
@@ -36,8 +36,10 @@ def rollout(
 
     try:
         env = build_env(resolved, render=video is not None)
-    except (SpecError, FileNotFoundError, ValueError) as exc:
-        fail(getattr(exc, "errors", None) or [f"{spec}: {exc}"])
+    except SpecError as exc:
+        fail(locate_errors(exc.errors, resolve_spec(spec, overrides=sets)))
+    except (FileNotFoundError, ValueError) as exc:
+        fail([f"{spec}: {exc}"])
     try:
         try:
             the_plan = load_plan(plan, env)

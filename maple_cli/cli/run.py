@@ -107,7 +107,7 @@ def run(
     evaluations, checkpoints. Ctrl-C stops after a checkpoint; --resume continues."""
     from maple_cli import run_folder as rf
     from maple_cli.runner import RunFolderError, Runner, check_folder, resume_diff
-    from maple_cli.spec.loader import SpecError, load_spec
+    from maple_cli.spec.loader import SpecError, load_spec, locate_errors, resolve_spec
 
     overrides = list(sets) + ([f"seed={seed}"] if seed is not None else [])
     try:
@@ -157,7 +157,7 @@ def run(
     except RunFolderError as exc:
         fail([str(exc)])
     except SpecError as exc:  # found while building the task; nothing was written
-        fail(exc.errors)
+        fail(locate_errors(exc.errors, resolve_spec(spec_path, baseline, budget, overrides)))
     except Exception as exc:  # runtime failure: one line here, the traceback in error.log
         fail([f"{type(exc).__name__}: {exc} (traceback in {folder / 'error.log'})"], RUNTIME_ERROR)
     finally:

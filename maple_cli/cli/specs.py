@@ -15,7 +15,9 @@ from maple_cli.spec.loader import (
     load_library,
     load_primitive,
     load_spec,
+    locate_errors,
     primitive_path,
+    resolve_spec,
     validate_file,
 )
 
@@ -29,6 +31,8 @@ def validate(
     for path in paths:
         try:
             kind = validate_file(path)
+            if kind == "spec":
+                _check_task(path)
             results.append({"file": str(path), "ok": True, "kind": kind, "errors": []})
         except SpecError as exc:
             results.append({"file": str(path), "ok": False, "kind": None, "errors": exc.errors})
@@ -45,10 +49,23 @@ def validate(
         raise typer.Exit(BAD_INPUT)
 
 
+def _check_task(path: Path) -> None:
+    """The task a spec names must exist (cheap: no simulation is built). Keypoint objects
+    are checked later, when `maple run`/`rollout` builds the task, before writing anything."""
+    from maple_cli.envs.factory import task_class
+
+    try:
+        task_class(load_spec(path))
+    except SpecError as exc:
+        raise SpecError(locate_errors(exc.errors, resolve_spec(path))) from None
+
+
 def spec_show(
     spec: Path = typer.Argument(..., help="A task spec, e.g. specs/lift.yaml."),
     baseline: str = typer.Option("maple", "--baseline", "-b", help="Baseline from baselines.yaml."),
-    budget: str | None = typer.Option(None, "--budget", help="Budget from budgets.yaml."),
+    budget: str = typer.Option(
+        "quick", "--budget", help="smoke | quick | paper (budgets.yaml); quick, as maple run."
+    ),
     sets: list[str] = typer.Option([], "--set", help="Override: dotted.key=VALUE (repeatable)."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON instead of YAML."),
 ) -> None:

@@ -45,6 +45,21 @@ def make_robosuite_env(spec: ExperimentSpec, render: bool = False):
         hard_reset=False,
     )
     kwargs.update(task.kwargs)
+    cls = task_class(spec)
+    env = cls(**kwargs)
+    if not hasattr(env, "maple_points"):
+        raise SpecError(
+            [f"task.env: '{task.env}' has no maple_points(); use one of {', '.join(known_tasks())}"]
+        )
+    return env
+
+
+def task_class(spec: ExperimentSpec) -> type:
+    """The environment class task.env names (after importing task.module); SpecError if none.
+
+    Cheap (no simulation is built), so `maple validate` runs it too.
+    """
+    task = spec.task
     if task.module is not None:
         try:
             importlib.import_module(task.module)
@@ -55,19 +70,15 @@ def make_robosuite_env(spec: ExperimentSpec, render: bool = False):
                     "install it or put its folder on PYTHONPATH"
                 ]
             ) from None
-    cls = TASKS.get(task.env)
-    if cls is not None:
-        return cls(**kwargs)
-    known = known_tasks()
+    if task.env in TASKS:
+        return TASKS[task.env]
     registered = getattr(robosuite.environments.base, "REGISTERED_ENVS", {})
+    known = ", ".join(known_tasks())
     if task.env not in registered:
-        raise SpecError([f"task.env: unknown task '{task.env}' (known: {', '.join(known)})"])
-    env = robosuite.make(task.env, **kwargs)
-    if not hasattr(env, "maple_points"):
-        raise SpecError(
-            [f"task.env: '{task.env}' has no maple_points(); use one of {', '.join(known)}"]
-        )
-    return env
+        raise SpecError([f"task.env: unknown task '{task.env}' (known: {known})"])
+    if not hasattr(registered[task.env], "maple_points"):
+        raise SpecError([f"task.env: '{task.env}' has no maple_points(); use one of {known}"])
+    return registered[task.env]
 
 
 def check_keypoints(spec: ExperimentSpec, env) -> None:

@@ -349,6 +349,26 @@ def load_spec(
     return spec
 
 
+def locate_errors(errors: Sequence[str], located: Located) -> list[str]:
+    """Prefix FILE:LINE:COL to errors that start with a field path ("task.env: ...").
+
+    For errors that only a later stage can find (building the task): the mark is that of
+    the longest prefix of the path that some file set; other errors pass unchanged.
+    """
+    out = []
+    for err in errors:
+        head, sep, _ = err.partition(": ")
+        parts = tuple(int(p) if p.isdigit() else p for p in head.split("."))
+        mark = None
+        if sep and " " not in head:
+            for n in range(len(parts), 0, -1):
+                mark = located.marks.get(parts[:n])
+                if mark is not None:
+                    break
+        out.append(f"{mark}: {err}" if mark is not None else err)
+    return out
+
+
 def _library_mark(located: Located, name: str, fallback_index: int) -> Mark | None:
     names = (located.data.get("library") or {}).get("names") or []
     index = names.index(name) if name in names else fallback_index
