@@ -97,15 +97,20 @@ def markdown(results: list[dict]) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--episodes", type=int, default=20)
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seed", type=int, default=0, help="seed of the first episode")
+    ap.add_argument(
+        "--out", default="plans_custom", help="results name: bench/results/OUT.{json,md}"
+    )
     args = ap.parse_args()
     results = [run_task(name, args.episodes, args.seed) for name in TASKS]
     out = ROOT / "bench" / "results"
     out.mkdir(parents=True, exist_ok=True)
     meta = {"machine": platform.platform(), "python": platform.python_version()}
-    (out / "plans_custom.json").write_text(json.dumps({"meta": meta, "results": results}, indent=1))
+    meta["command"] = f"python bench/plans_custom.py --episodes {args.episodes} --seed {args.seed}"
+    doc = json.dumps({"meta": meta, "results": results}, indent=1)
+    (out / f"{args.out}.json").write_text(doc)
     table = markdown(results)
-    (out / "plans_custom.md").write_text(table)
+    (out / f"{args.out}.md").write_text(table)
     print(table)
 
 

@@ -25,7 +25,9 @@ class Box(Strict):
     """An axis-aligned box in world coordinates (metres)."""
 
     low: Vec3
+    """Minimum corner (x, y, z)."""
     high: Vec3
+    """Maximum corner (x, y, z); every coordinate >= low's."""
 
     @model_validator(mode="after")
     def _ordered(self) -> Box:
@@ -46,6 +48,7 @@ class TaskSpec(Strict):
     kwargs: dict[str, Any] = Field(default_factory=dict)
     """Extra keyword arguments for the environment's constructor."""
     robot: str = "Panda"
+    """robosuite robot name (the reference: Panda)."""
     controller: Literal["position_yaw", "position"] = "position_yaw"
     """position_yaw: atomic action [dx, dy, dz, dyaw, grip]; position: [dx, dy, dz, grip]
     (Door, Wipe), orientation held at its initial value."""
@@ -56,6 +59,7 @@ class TaskSpec(Strict):
     reward_scale: float = Field(5.0, gt=0)
     """robosuite reward_scale: maximum per-step task reward (paper: 5)."""
     reward_shaping: bool = True
+    """robosuite's dense (shaped) task reward, as the paper; False: its sparse reward."""
     initialization_noise: float = Field(0.02, ge=0)
     """Std of the Gaussian noise on the initial joint positions (robosuite default 0.02)."""
     gripper: bool = True
@@ -104,6 +108,7 @@ class LibrarySpec(Strict):
     """The primitive library, in order; each name is a file primitives/<name>.yaml."""
 
     names: list[str]
+    """Primitive names in library order (the task policy's categories)."""
     exclude: list[str] = Field(default_factory=list)
     """Names removed from `names` when the spec is resolved (used by the non_atomic
     baseline, so that it works for every task's library)."""
@@ -132,6 +137,7 @@ class Keypoint(Strict):
     point: Vec3 | None = None
     """A fixed world point, instead of an object."""
     offset: Vec3 = (0.0, 0.0, 0.0)
+    """Added to the point, in world axes (metres)."""
     fix: tuple[float | None, float | None, float | None] = (None, None, None)
     """Axes set to a constant after the offset (e.g. a peg's xy at z 0.95)."""
 
@@ -146,6 +152,7 @@ class AffordanceGroup(Strict):
     """Keypoints of one primitive group; `keypoints: none` means score 1, `[]` means 0."""
 
     keypoints: list[Keypoint] | Literal["none"] = "none"
+    """Where the group's primitives should act; the score uses the nearest keypoint."""
     threshold: float | tuple[float, float, float] = 0.06
     """Box half-width around a keypoint inside which the score is 1 (scalar or per axis)."""
 
@@ -181,6 +188,7 @@ class EntropySchedule(Strict):
     """High entropy targets for the first epochs (paper: 600k atomic steps = 200 epochs)."""
 
     epochs: int = Field(200, ge=0)
+    """Epochs (from 0) with the high targets; 0 turns the schedule off."""
     task_factor: float = Field(0.97, ge=0)
     """Task-policy target = task_factor * log k while the schedule is on."""
     param_target: float = 0.0
@@ -194,6 +202,7 @@ class AgentSpec(Strict):
     """maple: parameters conditioned on the primitive; flat: primitive and parameters sampled
     independently; open_loop: the task policy sees only the call index within the episode."""
     hidden_sizes: list[int] = Field(default_factory=lambda: [256, 256])
+    """Hidden layer widths of every network (policies and critics)."""
     lr: float = Field(3e-5, gt=0, allow_inf_nan=False)
     """Adam learning rate of all networks (and of both temperatures unless alpha_lr is set)."""
     alpha_lr: float | None = Field(None, gt=0, allow_inf_nan=False)
@@ -203,7 +212,9 @@ class AgentSpec(Strict):
     init_alpha: float = Field(1.0, gt=0, allow_inf_nan=False)
     """Initial value of both temperatures (the reference: log alpha = 0, alpha = 1)."""
     batch_size: int = Field(1024, gt=0)
+    """Transitions (primitive calls) per gradient step."""
     buffer_size: int = Field(1_000_000, gt=0)
+    """Replay capacity in primitive calls, preallocated (~446 MB at 1e6, obs 50, d 8)."""
     tau: float = Field(1e-3, gt=0, le=1)
     """Polyak rate of the target critics, per gradient step."""
     gamma: float = Field(0.99, ge=0, le=1)
@@ -216,8 +227,11 @@ class AgentSpec(Strict):
     param_entropy_target: float | None = None
     """Parameter-policy entropy target; null means -max_a d_a (paper)."""
     high_entropy: EntropySchedule = Field(default_factory=EntropySchedule)
+    """The high-initial-entropy phase (paper: the first 200 epochs)."""
     logits_clamp: float = Field(10.0, gt=0)
+    """Task-policy logits are clamped to +-logits_clamp (reference: 10)."""
     log_std_bounds: tuple[float, float] = (-20.0, 2.0)
+    """Clamp of the parameter heads' log std (reference: -20, 2)."""
     init_w: float = Field(1e-3, gt=0)
     """Uniform init range of the policies' last layers."""
     max_calls: int = Field(150, gt=0)
@@ -228,6 +242,7 @@ class TrainSpec(Strict):
     """How long to train: epochs of exploration then gradient steps (Algorithm 1)."""
 
     epochs: int = Field(1000, ge=1)
+    """Training epochs (paper: 1000 x 3000 atomic steps)."""
     warmup_steps: int = Field(30_000, ge=0)
     """Atomic steps collected with the initial policy before any gradient step."""
     expl_steps_per_epoch: int = Field(3000, ge=1)
@@ -244,6 +259,7 @@ class EvalSpec(Strict):
     every: int = Field(10, ge=1)
     """Epochs between evaluations (paper: every 30k atomic steps = 10 epochs)."""
     episodes: int = Field(20, ge=1)
+    """Episodes of each periodic evaluation."""
     final_episodes: int = Field(20, ge=1)
     """Episodes of the final evaluation, the figure the report tabulates."""
 
@@ -252,6 +268,7 @@ class LoggingSpec(Strict):
     """What the runner writes besides metrics and checkpoints."""
 
     mcap: bool = True
+    """Write episodes to MCAP files under the run folder's episodes/."""
     atomic_poses: bool = True
     """Log the end-effector (and object) pose at every atomic step."""
     train_episodes_every: int = Field(1, ge=0)
@@ -266,6 +283,7 @@ class ExperimentSpec(Strict):
     name: str
     """Short name; the run folder is runs/<name>/<baseline>/seed_<seed>/."""
     description: str = ""
+    """Free text for people reading the spec; the code does not use it."""
     baseline: str = "maple"
     """Which baseline's overrides were applied (set by the loader)."""
     task: TaskSpec
@@ -277,7 +295,9 @@ class ExperimentSpec(Strict):
     eval: EvalSpec = Field(default_factory=EvalSpec)
     logging: LoggingSpec = Field(default_factory=LoggingSpec)
     seed: int = Field(0, ge=0)
+    """Seeds Python, NumPy, torch and the evaluation episodes' task seeds."""
     device: Literal["cpu", "cuda", "auto"] = "auto"
+    """Where the networks run; auto: cuda when torch sees a GPU, else cpu."""
 
     def task_entropy_target(self, k: int, epoch: int) -> float:
         """Task-policy entropy target at `epoch` (0-based), with the high-entropy schedule."""
