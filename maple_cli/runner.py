@@ -51,15 +51,24 @@ def check_folder(folder: Path, resume: bool) -> str:
     """'fresh', 'resume' or 'done'; raises RunFolderError when the folder must not be used."""
     info_path = folder / "run.json"
     if not info_path.is_file():
-        if folder.exists() and any(folder.iterdir()) and not resume:
+        if not (folder.exists() and any(folder.iterdir())):
+            if resume:
+                raise RunFolderError(
+                    f"{folder}: no run to resume here; check --runs-dir and --seed, or run "
+                    f"without --resume to start one"
+                )
+            return "fresh"
+        if not resume:
             raise RunFolderError(
                 f"{folder}: exists and is not empty; pass --resume, choose another "
                 f"--runs-dir or --seed, or delete the folder"
             )
         return "fresh"
     try:
-        info = rf.read_json(info_path)
-    except (OSError, ValueError):
+        info = read_run_file(info_path)
+    except RunFolderError:
+        if resume:
+            raise
         info = {"status": "unknown"}
     status = info.get("status", "unknown")
     if not resume:
@@ -74,6 +83,39 @@ def check_folder(folder: Path, resume: bool) -> str:
     if status == "done":
         return "done"
     return "resume"
+
+
+def _why(e: BaseException) -> str:
+    """An exception as a short clause: its type and the first sentence of its first line."""
+    text = (str(e).splitlines() or [""])[0].split(". ")[0]
+    return f"{type(e).__name__}: {text[:160]}"
+
+
+def read_run_file(path: Path, keys: tuple[str, ...] = ()) -> dict[str, Any]:
+    """A run folder's JSON file as a dict holding `keys`; RunFolderError names it if not."""
+    try:
+        doc = rf.read_json(path)
+    except (OSError, ValueError) as e:
+        doc, why = None, _why(e)
+    else:
+        missing = [k for k in keys if not isinstance(doc, dict) or k not in doc]
+        why = "not a JSON object" if not isinstance(doc, dict) else f"no {', '.join(missing)}"
+        if isinstance(doc, dict) and not missing:
+            return doc
+    raise RunFolderError(
+        f"{path}: damaged ({why}); the run cannot be resumed: delete its folder to start over"
+    )
+
+
+def saved_spec(path: Path) -> ExperimentSpec:
+    """The spec a run folder was started with; RunFolderError names the file if damaged."""
+    try:
+        return rf.spec_from_yaml(path)
+    except Exception as e:  # YAML or validation errors: the file is not what we wrote
+        why = _why(e)
+        raise RunFolderError(
+            f"{path}: damaged ({why}); the run cannot be resumed: delete its folder to start over"
+        ) from None
 
 
 def resume_diff(saved: ExperimentSpec, new: ExperimentSpec) -> list[str]:
@@ -288,8 +330,14 @@ class Runner:
             started = None
             state = None
             if resume and (self.folder / "run.json").is_file():
-                started = rf.read_json(self.folder / "run.json").get("started")
-                state = rf.load_checkpoint(self.folder)
+                started = read_run_file(self.folder / "run.json").get("started")
+                try:
+                    state = rf.load_checkpoint(self.folder)
+                except Exception as e:
+                    raise RunFolderError(
+                        f"{self.folder / rf.CHECKPOINT}: damaged ({_why(e)}); "
+                        "the run cannot be resumed: delete its folder to start over"
+                    ) from None
             self._start_info(started)
             spec_yaml = rf.spec_to_yaml(self.spec).encode()
             rf.atomic_write_bytes(self.folder / "spec.yaml", spec_yaml)

@@ -158,6 +158,10 @@ def test_task_constructs_resets_by_seed_and_steps(task: str) -> None:
     [
         ("affordances.groups.grasp.keypoints=[{object: cub}]", "'cub' is not a point of Lift"),
         ("task.env=NoSuchTask", "unknown task 'NoSuchTask'"),
+        ("task.env=PickPlaceMilk", "task.env: 'PickPlaceMilk' has no maple_points()"),
+        ("task.kwargs={nosuch_kwarg: 1}", "task.kwargs: Lift does not take it"),
+        ("task.robot=Pandaa", "task.robot: robosuite has no robot 'Pandaa'"),
+        ("task.observations=[robot0_eef_pos, nosuch_obs]", "'nosuch_obs' not produced by Lift"),
     ],
 )
 def test_bad_task_names_are_spec_errors(override: str, message: str) -> None:
@@ -196,4 +200,16 @@ def test_a_task_module_that_does_not_import_is_a_spec_error() -> None:
 
     spec = load_spec(ROOT / "specs/lift.yaml", overrides=["task.module=no_such_mod_xyz"])
     with pytest.raises(SpecError, match=r"task.module: cannot import 'no_such_mod_xyz'"):
+        build_env(spec)
+
+
+def test_a_primitive_naming_a_missing_box_is_a_spec_error(tmp_path: Path) -> None:
+    from maple_cli.spec.loader import SpecError
+
+    text = (
+        (ROOT / "primitives" / "reach.yaml").read_text().replace("bounds: reach", "bounds: nobox")
+    )
+    (tmp_path / "reach.yaml").write_text(text)
+    spec = load_spec(ROOT / "specs/lift.yaml", overrides=[f"library.dirs=[{tmp_path}]"])
+    with pytest.raises(SpecError, match=r"workspace\.bounds: primitive 'reach'.*'nobox'"):
         build_env(spec)

@@ -182,12 +182,18 @@ def test_damaged_inputs_give_warnings_not_tracebacks(tmp_path: Path) -> None:
     seg.write_bytes(seg.read_bytes()[:-100])  # a closed segment of a done run, cut
     bad = make_run(root, "door", "Door", "maple", 0, success=None)
     (bad / "run.json").write_text("{not json")
+    odd = make_run(root, "stack", "Stack", "maple", 0, success=0.5)
+    (odd / "metrics.jsonl").write_bytes(b"\xff\xfe not utf-8\n")
+    huge = make_run(root, "wipe", "Wipe", "maple", 0, success=0.5)
+    (huge / "run.json").write_text('{"status": "done", "seed": 1e400}')
     loaded, warnings = load_runs(root)
     rep = build_report(loaded, root, warnings)
     health = "\n".join(rep.health)
     assert "metrics.jsonl line 3 is not JSON" in health
     assert "log damaged: segment_00000.mcap" in health
     assert "door/maple/seed_0: run.json unreadable" in health
+    assert "stack/maple/seed_0: metrics.jsonl unreadable" in health
+    assert "is not an integer (shown as -1)" in health
     assert rep.curves["Lift"]["maple"].mean == [1.0, 2.0]
 
 
@@ -244,6 +250,21 @@ def test_bad_input_exit_2(tmp_path: Path, cli: typer.Typer) -> None:
     assert r.exit_code == 2 and "no run folders" in r.stderr
     r = CliRunner().invoke(cli, ["report", str(tmp_path), "--format", "html"])
     assert r.exit_code == 2 and "--format 'html'" in r.stderr
+    (tmp_path / "afile").write_text("")
+    r = CliRunner().invoke(cli, ["report", str(tmp_path / "afile")])
+    assert r.exit_code == 2 and "is a file, not a folder" in r.stderr
+
+
+def test_report_files_are_written_all_or_none(runs: Path, tmp_path: Path, cli: typer.Typer) -> None:
+    """A report file that cannot be replaced (a folder in its place) leaves nothing new."""
+    out = tmp_path / "out"
+    (out / "report.csv").mkdir(parents=True)
+    r = CliRunner().invoke(cli, ["report", str(runs), "--out", str(out)])
+    assert r.exit_code == 2 and "report.csv: is a folder" in r.stderr, r.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["report.csv"]
+    (tmp_path / "afile").write_text("")
+    r = CliRunner().invoke(cli, ["report", str(runs), "--out", str(tmp_path / "afile")])
+    assert r.exit_code == 2 and "is a file; give a folder" in r.stderr
 
 
 def test_maple_entry_point(runs: Path, tmp_path: Path) -> None:

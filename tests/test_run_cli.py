@@ -100,3 +100,57 @@ def test_spec_errors_found_by_the_task_exit_2_and_write_nothing(
     assert out.exit_code == 2, out.stderr
     assert message in out.stderr and "Traceback" not in out.stderr, out.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    ("damage", "message"),
+    [
+        (("spec.yaml", "a: ["), "spec.yaml: damaged (ParserError"),
+        (("spec.yaml", "name: 3\n"), "spec.yaml: damaged (ValidationError"),
+        (("run.json", "[1]"), "run.json: damaged (not a JSON object)"),
+        (("run.json", '{"status": "do'), "run.json: damaged (JSONDecodeError"),
+    ],
+)
+def test_resume_of_a_damaged_run_folder_names_the_file(
+    tmp_path: Path, damage: tuple[str, str], message: str
+) -> None:
+    folder = finished_toy_run(tmp_path)
+    name, text = damage
+    (folder / name).write_text(text)
+    out = maple_in_process("run", "specs/lift.yaml", "--runs-dir", str(tmp_path), "--resume")
+    assert out.exit_code == 2, out.stderr
+    assert message in out.stderr and "delete its folder" in out.stderr, out.stderr
+    assert (folder / name).read_text() == text
+
+
+def test_resume_of_a_damaged_checkpoint_names_it(tmp_path: Path) -> None:
+    import json
+
+    from maple_cli.runner import RunFolderError
+
+    folder = finished_toy_run(tmp_path)
+    info = json.loads((folder / "run.json").read_text())
+    (folder / "run.json").write_text(json.dumps({**info, "status": "stopped"}))
+    ckpt = folder / "checkpoints" / "latest.pt"
+    ckpt.write_bytes(ckpt.read_bytes()[:1000])
+    spec = toy_spec(train={"epochs": 1}, eval={"every": 1, "final_episodes": 2})
+    spec = spec.model_copy(update={"name": "lift", "seed": 0})
+    with pytest.raises(RunFolderError, match=r"latest\.pt: damaged \(RuntimeError"):
+        Runner(spec, folder, env=ToyPAMDP()).run(resume=True)
+
+
+def test_resume_without_a_run_is_refused(tmp_path: Path) -> None:
+    out = maple_in_process("run", "specs/lift.yaml", "--runs-dir", str(tmp_path), "--resume")
+    assert out.exit_code == 2 and "no run to resume here" in out.stderr, out.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_usage_errors_are_one_line() -> None:
+    out = maple("run", "specs/lift.yaml", "--seed", "abc")
+    assert out.returncode == 2
+    lines = [ln for ln in out.stderr.splitlines() if ln.startswith("error:")]
+    assert lines == [
+        "error: Invalid value for '--seed': Input should be a valid integer, unable to parse "
+        "string as an integer (see `maple run --help`)"
+    ], out.stderr
+    assert "Traceback" not in out.stderr and "╭" not in out.stderr

@@ -148,6 +148,23 @@ BROKEN = {
         r"bad\.yaml:3:3: train\.epochs: Input should be greater than",
     ),
     "empty_file": ("", r"bad\.yaml:1:1: \(root\): the file is empty"),
+    "name_with_a_path": (
+        LIFT + "name: ../../escape\n",
+        r"bad\.yaml:2:1: name: .*not usable as a folder name",
+    ),
+    "negative_hidden_size": (
+        LIFT + "agent:\n  hidden_sizes: [-3, 4]\n",
+        r"bad\.yaml:3:\d+: agent\.hidden_sizes\.0: Input should be greater than 0",
+    ),
+    "huge_seed": (LIFT + "seed: 1180591620717411303424\n", r"bad\.yaml:2:1: seed: .*less than"),
+    "log_std_bounds_reversed": (
+        LIFT + "agent:\n  log_std_bounds: [2, -20]\n",
+        r"bad\.yaml:3:\d+: agent\.log_std_bounds: .*low < high",
+    ),
+    "missing_primitive_dir": (
+        LIFT + "library:\n  dirs: [no_such_dir]\n",
+        r"bad\.yaml:3:\d+: library\.dirs\.0: no such folder",
+    ),
 }
 
 
@@ -162,6 +179,33 @@ def test_broken_spec_exits_2_with_file_and_line(case: str, tmp_path: Path) -> No
     import re
 
     assert re.search(pattern, result.stdout), result.stdout
+
+
+@pytest.mark.parametrize(
+    ("sidecar", "pattern"),
+    [
+        (
+            "baselines: [maple, atomic]\n",
+            r"baselines\.yaml:1:1: baselines: Input should be a valid",
+        ),
+        ("baselines:\n  maple: a string\n", r"baselines\.yaml:2:3: baselines\.maple: Input"),
+        ("baselines:\n  maple: {overrides: [1]}\n", r"baselines\.yaml:2:\d+: .*overrides: Input"),
+        ("budgets: 5\n", r"budgets\.yaml:1:1: budgets: Input should be a valid dictionary"),
+    ],
+)
+def test_malformed_sidecar_files_are_located_errors(
+    tmp_path: Path, sidecar: str, pattern: str
+) -> None:
+    """A baselines.yaml / budgets.yaml beside a spec is checked before it is merged."""
+    import re
+
+    (tmp_path / "lift.yaml").write_text(LIFT.replace("{root}", str(ROOT)))
+    (tmp_path / (sidecar.split(":")[0] + ".yaml")).write_text(sidecar)
+    for args in (["validate"], ["spec", "show"], ["sweep", "--dry-run"]):
+        result = maple(*args, str(tmp_path / "lift.yaml"))
+        out = result.stdout + result.stderr
+        assert result.returncode == 2 and "Traceback" not in out, out
+        assert re.search(pattern, out), out
 
 
 def test_cyclic_parents(tmp_path: Path) -> None:

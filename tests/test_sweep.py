@@ -88,6 +88,7 @@ def test_dry_run_json_lists_the_grid(tmp_path: Path) -> None:
         (["--baselines", "maple,nope"], "unknown baseline 'nope'"),
         (["--seeds", "0-x"], "--seeds '0-x'"),
         (["--seeds", "3-1"], "is empty"),
+        (["--seeds", "0-1000000"], "more than 10000 seeds"),
         (["--set", "agent.nope=1"], "agent.nope: unknown key"),
         (["--backend", "slurm"], "choose local or ray"),
         (["--backend", "ray", "--address", "127.0.0.1:1"], "no Ray cluster answers there"),
@@ -98,6 +99,12 @@ def test_bad_input_exits_2(args: list[str], message: str, tmp_path: Path) -> Non
     assert res.returncode == 2, res.stderr
     assert message in res.stderr and "Traceback" not in res.stderr
     assert not (tmp_path / "sweep.json").exists()
+
+
+def test_runs_dir_that_is_a_file_exits_2(tmp_path: Path) -> None:
+    (tmp_path / "afile").write_text("")
+    res = sweep(LIFT, "--runs-dir", str(tmp_path / "afile"), "--dry-run")
+    assert res.returncode == 2 and "is a file; give a folder" in res.stderr, res.stderr
 
 
 def test_missing_spec_exits_2(tmp_path: Path) -> None:

@@ -4,6 +4,8 @@
 from __future__ import annotations
 
 import os
+import shutil
+import tempfile
 from pathlib import Path
 
 import typer
@@ -13,6 +15,30 @@ from rich.table import Table
 from maple_cli.cli.common import RUNTIME_ERROR, emit_json, fail, stderr, stdout
 
 FORMATS = ("table", "markdown", "csv", "json")
+
+
+def _write_report(rep, folder: Path) -> list[Path]:
+    """report.md/.json/.csv and the PNGs, all or none: written in a temporary folder inside
+    `folder`, then renamed into place. Returns the figures' final paths."""
+    from maple_cli.report.plots import plot_all
+    from maple_cli.report.render import to_csv, to_json, to_markdown
+
+    folder.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=".report-", dir=folder))
+    try:
+        figures = [folder / f.name for f in plot_all(rep.curves, rep.tasks, rep.methods, tmp)]
+        (tmp / "report.md").write_text(to_markdown(rep, figures, base=folder))
+        (tmp / "report.json").write_text(to_json(rep, figures))
+        (tmp / "report.csv").write_text(to_csv(rep))
+        names = sorted(p.name for p in tmp.iterdir())
+        clashes = [str(folder / n) for n in names if (folder / n).is_dir()]
+        if clashes:
+            fail([f"{c}: is a folder where the report writes a file; move it" for c in clashes])
+        for n in names:
+            os.replace(tmp / n, folder / n)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return figures
 
 
 def report(
@@ -33,7 +59,11 @@ def report(
     if fmt not in FORMATS:
         fail([f"--format '{fmt}' is not one of {', '.join(FORMATS)}"])
     if not runs_dir.is_dir():
-        fail([f"{runs_dir}: no such folder; pass the folder `maple run`/`maple sweep` wrote to"])
+        what = "is a file, not a folder" if runs_dir.exists() else "no such folder"
+        fail([f"{runs_dir}: {what}; pass the folder `maple run`/`maple sweep` wrote to"])
+    folder = out if out is not None else runs_dir / "report"
+    if not no_files and folder.exists() and not folder.is_dir():
+        fail([f"--out {folder}: is a file; give a folder for the report"])
     try:
         from maple_cli.report.aggregate import build_report
         from maple_cli.report.load import load_runs
@@ -44,15 +74,8 @@ def report(
             fail([f"{runs_dir}: no run folders (none holds a run.json); run `maple run` first"])
         rep = build_report(runs, runs_dir, warnings, top=top)
         figures: list[Path] = []
-        folder = out if out is not None else runs_dir / "report"
         if not no_files:
-            from maple_cli.report.plots import plot_all
-
-            folder.mkdir(parents=True, exist_ok=True)
-            figures = plot_all(rep.curves, rep.tasks, rep.methods, folder)
-            (folder / "report.md").write_text(to_markdown(rep, figures, base=folder))
-            (folder / "report.json").write_text(to_json(rep, figures))
-            (folder / "report.csv").write_text(to_csv(rep))
+            figures = _write_report(rep, folder)
     except typer.Exit:
         raise
     except OSError as e:

@@ -106,7 +106,14 @@ def run(
     """Train one (task, baseline, seed): warm-up, epochs of exploration and gradient steps,
     evaluations, checkpoints. Ctrl-C stops after a checkpoint; --resume continues."""
     from maple_cli import run_folder as rf
-    from maple_cli.runner import RunFolderError, Runner, check_folder, resume_diff
+    from maple_cli.runner import (
+        RunFolderError,
+        Runner,
+        check_folder,
+        read_run_file,
+        resume_diff,
+        saved_spec,
+    )
     from maple_cli.spec.loader import SpecError, load_spec, locate_errors, resolve_spec
 
     overrides = list(sets) + ([f"seed={seed}"] if seed is not None else [])
@@ -118,11 +125,12 @@ def run(
     try:
         state = check_folder(folder, resume)
         if state != "fresh" and (folder / "spec.yaml").is_file():
-            diffs = resume_diff(rf.spec_from_yaml(folder / "spec.yaml"), spec)
+            diffs = resume_diff(saved_spec(folder / "spec.yaml"), spec)
             if diffs:
                 fail([f"{folder}: --resume with a different spec ({d})" for d in diffs])
-        if state == "done" and spec.train.epochs <= rf.read_json(folder / "run.json")["epoch"]:
-            final = rf.read_json(folder / "final.json")
+        epoch = read_run_file(folder / "run.json", ("epoch",))["epoch"] if state == "done" else 0
+        if state == "done" and spec.train.epochs <= epoch:
+            final = read_run_file(folder / "final.json")
             typer.echo(f"{folder}: already finished; nothing to resume", err=True)
             if as_json:
                 emit_json({"run_folder": str(folder), "status": "done", **final})
@@ -159,7 +167,9 @@ def run(
     except SpecError as exc:  # found while building the task; nothing was written
         fail(locate_errors(exc.errors, resolve_spec(spec_path, baseline, budget, overrides)))
     except Exception as exc:  # runtime failure: one line here, the traceback in error.log
-        fail([f"{type(exc).__name__}: {exc} (traceback in {folder / 'error.log'})"], RUNTIME_ERROR)
+        log = folder / "error.log"
+        where = f" (traceback in {log})" if log.is_file() else ""
+        fail([f"{type(exc).__name__}: {exc}{where}"], RUNTIME_ERROR)
     finally:
         for s, h in old.items():
             signal.signal(s, h)

@@ -56,6 +56,8 @@ def sweep(
         fail(["--address joins a Ray cluster: add --backend ray"])
     if workers < 0 or cpus_per_run <= 0 or gpus_per_run < 0:
         fail(["--workers, --cpus-per-run and --gpus-per-run must be positive"])
+    if runs_dir.exists() and not runs_dir.is_dir():
+        fail([f"--runs-dir {runs_dir}: is a file; give a folder for the runs"])
     try:
         paths = list(specs) if specs else discover_specs(Path("specs"))
         grid = expand(paths, baselines, seeds, budget, sets)
@@ -79,7 +81,7 @@ def sweep(
             _print_listing(listing)
         raise typer.Exit(OK)
     try:
-        manifest = run_sweep(grid, opts, console=stderr, command=["maple", "sweep", *sys.argv[1:]])
+        manifest = run_sweep(grid, opts, console=stderr, command=["maple", *sys.argv[1:]])
     except BackendError as exc:
         fail([str(exc)])
     keys = [item.key for item in grid.items]

@@ -9,7 +9,7 @@ import robosuite
 from maple_cli.envs.controller import osc_config
 from maple_cli.envs.pamdp import PrimitiveEnv
 from maple_cli.envs.tasks import TASKS
-from maple_cli.primitives.interpreter import check_primitive
+from maple_cli.primitives.interpreter import BindError, check_primitive
 from maple_cli.spec.loader import SpecError
 from maple_cli.spec.primitive import PrimitiveSpec
 from maple_cli.spec.schema import ExperimentSpec
@@ -46,7 +46,18 @@ def make_robosuite_env(spec: ExperimentSpec, render: bool = False):
     )
     kwargs.update(task.kwargs)
     cls = task_class(spec)
-    env = cls(**kwargs)
+    try:
+        env = cls(**kwargs)
+    except TypeError as e:
+        if "unexpected keyword argument" not in str(e):
+            raise
+        raise SpecError([f"task.kwargs: {task.env} does not take it ({e})"]) from None
+    except KeyError as e:
+        if e.args != (task.robot,):
+            raise
+        raise SpecError(
+            [f"task.robot: robosuite has no robot '{task.robot}' (e.g. Panda)"]
+        ) from None
     if not hasattr(env, "maple_points"):
         raise SpecError(
             [f"task.env: '{task.env}' has no maple_points(); use one of {', '.join(known_tasks())}"]
@@ -107,11 +118,28 @@ def build_env(
 
         library = load_library(spec)
     for prim in library:
-        check_primitive(prim, spec.workspace)
+        try:
+            check_primitive(prim, spec.workspace)
+        except BindError as e:
+            raise SpecError([f"workspace.bounds: {e}"]) from None
     env = make_robosuite_env(spec, render=render)
     try:
         check_keypoints(spec, env)
-    except SpecError:
+        check_observations(spec, env)
+        return PrimitiveEnv(spec, env, library)
+    except BaseException:
         env.close()
         raise
-    return PrimitiveEnv(spec, env, library)
+
+
+def check_observations(spec: ExperimentSpec, env) -> None:
+    """Every task.observations key must be one the task produces."""
+    obs = env.reset()
+    missing = [k for k in spec.task.observations if k not in obs]
+    if missing:
+        raise SpecError(
+            [
+                f"task.observations: {', '.join(repr(k) for k in missing)} not produced by "
+                f"{spec.task.env} (known: {', '.join(sorted(obs))})"
+            ]
+        )

@@ -92,7 +92,7 @@ def _read_jsonl(path: Path) -> tuple[list[dict], list[str]]:
         text = path.read_text()
     except FileNotFoundError:
         return rows, []
-    except OSError as e:
+    except (OSError, UnicodeDecodeError) as e:
         return rows, [f"{path.name} unreadable ({e})"]
     for n, line in enumerate(text.splitlines(), 1):
         if not line.strip():
@@ -104,6 +104,8 @@ def _read_jsonl(path: Path) -> tuple[list[dict], list[str]]:
             continue
         if isinstance(row, dict):
             rows.append(row)
+        else:
+            issues.append(f"{path.name} line {n} is not a JSON object (skipped)")
     return rows, issues
 
 
@@ -124,6 +126,8 @@ def _fill_from_path(info: dict, path: Path, root: Path) -> None:
 def load_run(path: Path, root: Path, deep: bool = False) -> Run:
     """One run folder; `deep` salvages every segment to find damage inside closed files."""
     info, err = _read_json(path / "run.json")
+    if err is None and not isinstance(info, dict):
+        err = "run.json is not a JSON object"
     run = Run(path, info if isinstance(info, dict) else {})
     if err:
         run.issues.append(err)
@@ -133,7 +137,7 @@ def load_run(path: Path, root: Path, deep: bool = False) -> Run:
         run.info[key] = str(run.info[key])
     try:
         run.info["seed"] = int(run.info["seed"])
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         run.issues.append(f"run.json seed {run.info['seed']!r} is not an integer (shown as -1)")
         run.info["seed"] = -1
     run.metrics, bad = _read_jsonl(path / "metrics.jsonl")
@@ -161,7 +165,7 @@ def load_run(path: Path, root: Path, deep: bool = False) -> Run:
                 "continue it with `maple run ... --resume`"
             )
     elif status == "done" and run.final is None:
-        run.issues.append(f"done but {err}")
+        run.issues.append(f"done but {err or 'final.json unusable'}")
     elif status not in ("done", None):
         run.issues.append(f"unknown status '{status}' in run.json")
 

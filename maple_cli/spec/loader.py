@@ -232,6 +232,15 @@ def _nested(named: Located, name: str, section: str, file: Path) -> Located:
     return Located(copy.deepcopy(data), marks)
 
 
+def read_sidecar(path: Path, section: str) -> Located:
+    """A baselines.yaml / budgets.yaml, read and checked against its schema first, so that a
+    malformed one is a located SpecError rather than a crash while merging."""
+    located = read_yaml(path)
+    model = BaselinesFile if section == "baselines" else BudgetsFile
+    _validate(model, located, str(path))
+    return located
+
+
 def find_sidecar(spec_path: Path, name: str) -> Path:
     """baselines.yaml / budgets.yaml beside the spec, else the project's specs/ folder."""
     beside = spec_path.parent / name
@@ -308,7 +317,7 @@ def resolve_spec(
         if name is None:
             continue
         side = find_sidecar(path, f"{section}.yaml")
-        side_loc = read_yaml(side)
+        side_loc = read_sidecar(side, section)
         located = merge(located, _nested(side_loc, name, section, side))
     located.data["baseline"] = baseline
     located = merge(located, _overrides_from_set(overrides))
@@ -337,6 +346,15 @@ def load_spec(
     located = resolve_spec(path, baseline, budget, overrides)
     spec = _validate(ExperimentSpec, located, str(path))
     errors = []
+    for i, d in enumerate(spec.library.dirs):
+        if not Path(d).is_dir():
+            marks = located.marks
+            mark = marks.get(("library", "dirs", i)) or marks.get(("library", "dirs"))
+            mark = mark or Mark(str(path), 1, 1)
+            errors.append(
+                f"{mark}: library.dirs.{i}: no such folder '{d}' (relative paths are relative "
+                "to the spec file)"
+            )
     for i, name in enumerate(spec.library.names):
         try:
             _find_primitive(name, spec.library.dirs)
@@ -451,4 +469,6 @@ def validate_file(path: str | Path) -> str:
         _validate(ExperimentSpec, probe, str(path))
         return "defaults"
     load_spec(path)
+    for section in ("baselines", "budgets"):  # the files `maple run` would merge
+        read_sidecar(find_sidecar(path, f"{section}.yaml"), section)
     return "spec"

@@ -8,11 +8,15 @@ Every model forbids unknown keys so that a typo is an error, not a silently igno
 from __future__ import annotations
 
 import math
+import re
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 Vec3 = tuple[float, float, float]
+
+
+PositiveInt = Annotated[int, Field(gt=0)]
 
 
 class Strict(BaseModel):
@@ -201,7 +205,7 @@ class AgentSpec(Strict):
     method: Literal["maple", "flat", "open_loop"] = "maple"
     """maple: parameters conditioned on the primitive; flat: primitive and parameters sampled
     independently; open_loop: the task policy sees only the call index within the episode."""
-    hidden_sizes: list[int] = Field(default_factory=lambda: [256, 256])
+    hidden_sizes: list[PositiveInt] = Field(default_factory=lambda: [256, 256], min_length=1)
     """Hidden layer widths of every network (policies and critics)."""
     lr: float = Field(3e-5, gt=0, allow_inf_nan=False)
     """Adam learning rate of all networks (and of both temperatures unless alpha_lr is set)."""
@@ -232,6 +236,14 @@ class AgentSpec(Strict):
     """Task-policy logits are clamped to +-logits_clamp (reference: 10)."""
     log_std_bounds: tuple[float, float] = (-20.0, 2.0)
     """Clamp of the parameter heads' log std (reference: -20, 2)."""
+
+    @field_validator("log_std_bounds")
+    @classmethod
+    def _low_below_high(cls, v: tuple[float, float]) -> tuple[float, float]:
+        if not v[0] < v[1]:
+            raise ValueError(f"log_std_bounds must be [low, high] with low < high, got {list(v)}")
+        return v
+
     init_w: float = Field(1e-3, gt=0)
     """Uniform init range of the policies' last layers."""
     max_calls: int = Field(150, gt=0)
@@ -281,7 +293,8 @@ class ExperimentSpec(Strict):
     """One (task, method, seed) experiment, fully resolved."""
 
     name: str
-    """Short name; the run folder is runs/<name>/<baseline>/seed_<seed>/."""
+    """Short name; the run folder is runs/<name>/<baseline>/seed_<seed>/ (letters, digits,
+    '_', '.', '-': no path separators)."""
     description: str = ""
     """Free text for people reading the spec; the code does not use it."""
     baseline: str = "maple"
@@ -294,10 +307,20 @@ class ExperimentSpec(Strict):
     train: TrainSpec = Field(default_factory=TrainSpec)
     eval: EvalSpec = Field(default_factory=EvalSpec)
     logging: LoggingSpec = Field(default_factory=LoggingSpec)
-    seed: int = Field(0, ge=0)
+    seed: int = Field(0, ge=0, lt=2**32)
     """Seeds Python, NumPy, torch and the evaluation episodes' task seeds."""
     device: Literal["cpu", "cuda", "auto"] = "auto"
     """Where the networks run; auto: cuda when torch sees a GPU, else cpu."""
+
+    @field_validator("name")
+    @classmethod
+    def _folder_name(cls, v: str) -> str:
+        if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}", v):
+            raise ValueError(
+                f"'{v}' is not usable as a folder name: use letters, digits, '_', '.', '-' "
+                "(starting with a letter or digit, at most 100 characters)"
+            )
+        return v
 
     def task_entropy_target(self, k: int, epoch: int) -> float:
         """Task-policy entropy target at `epoch` (0-based), with the high-entropy schedule."""
@@ -324,6 +347,3 @@ class BudgetsFile(Strict):
     """Named training budgets (smoke, quick, paper) as overrides (specs/budgets.yaml)."""
 
     budgets: dict[str, BaselineSpec]
-
-
-PositiveInt = Annotated[int, Field(gt=0)]

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from maple_cli.spec.loader import SpecError, find_sidecar, load_spec, read_yaml
+from maple_cli.spec.loader import SpecError, find_sidecar, load_spec, read_sidecar
 
 NOT_TASKS = {"defaults.yaml", "baselines.yaml", "budgets.yaml"}
 """Files of specs/ that are not task specs (shared defaults and override tables)."""
@@ -72,6 +72,10 @@ class Grid:
     overrides: list[str] = field(default_factory=list)
 
 
+MAX_SEEDS = 10_000
+"""More seeds than this in one sweep is a typo (and a grid too large to list)."""
+
+
 def parse_seeds(text: str) -> list[int]:
     """'0-4' -> [0..4], '0,3' -> [0, 3], '0-2,7' -> [0, 1, 2, 7]; order kept, no repeats."""
     seeds: list[int] = []
@@ -89,7 +93,10 @@ def parse_seeds(text: str) -> list[int]:
         hi = int(m.group(2)) if m.group(2) is not None else lo
         if hi < lo:
             raise GridError([f"--seeds '{text}': range {part} is empty; write low-high"])
-        seeds.extend(s for s in range(lo, hi + 1) if s not in seeds)
+        if len(seeds) + hi - lo + 1 > MAX_SEEDS:
+            raise GridError([f"--seeds '{text}': more than {MAX_SEEDS} seeds; is that intended?"])
+        seen = set(seeds)
+        seeds.extend(s for s in range(lo, hi + 1) if s not in seen)
     return seeds
 
 
@@ -113,7 +120,7 @@ def known_baselines(spec_path: Path) -> list[str]:
     side = find_sidecar(spec_path, "baselines.yaml")
     if not side.is_file():
         raise GridError([f"{spec_path}: no baselines.yaml beside it or in the project specs/"])
-    return list((read_yaml(side).data.get("baselines") or {}).keys())
+    return list((read_sidecar(side, "baselines").data.get("baselines") or {}).keys())
 
 
 def parse_baselines(text: str, spec_paths: list[Path]) -> list[str]:
