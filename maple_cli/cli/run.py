@@ -90,7 +90,9 @@ def run(
         ..., metavar="SPEC", help="A task spec, e.g. specs/lift.yaml."
     ),
     baseline: str = typer.Option("maple", "--baseline", "-b", help="Baseline from baselines.yaml."),
-    seed: int | None = typer.Option(None, "--seed", help="Overrides the spec's seed."),
+    seed: int | None = typer.Option(
+        None, "--seed", min=0, max=2**32 - 1, help="Overrides the spec's seed."
+    ),
     budget: str = typer.Option("quick", "--budget", help="smoke | quick | paper (budgets.yaml)."),
     sets: list[str] = typer.Option([], "--set", help="Override: dotted.key=VALUE (repeatable)."),
     runs_dir: Path = typer.Option(Path("runs"), "--runs-dir", help="Root of the run folders."),
