@@ -208,6 +208,14 @@ def test_malformed_sidecar_files_are_located_errors(
         assert re.search(pattern, out), out
 
 
+def test_an_affordance_group_typo_is_an_error(tmp_path: Path) -> None:
+    """A primitive's affordance group must be listed: a typo would otherwise score 1."""
+    text = (ROOT / "primitives" / "reach.yaml").read_text()
+    (tmp_path / "reach.yaml").write_text(text.replace("affordance: reach", "affordance: reahc"))
+    with pytest.raises(SpecError, match=r"primitive 'reach' has affordance 'reahc', not a group"):
+        load_spec(ROOT / "specs/lift.yaml", overrides=[f"library.dirs=[{tmp_path}]"])
+
+
 def test_cyclic_parents(tmp_path: Path) -> None:
     (tmp_path / "a.yaml").write_text("extends: b.yaml\nname: a\n")
     (tmp_path / "b.yaml").write_text("extends: a.yaml\n")

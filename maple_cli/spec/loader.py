@@ -363,7 +363,18 @@ def load_spec(
             errors.append(f"{mark}: library.names: {exc}")
     if errors:
         raise SpecError(errors)
-    load_library(spec)
+    groups = spec.affordances.groups
+    for i, prim in enumerate(load_library(spec)):
+        if prim.affordance is not None and prim.affordance not in groups:
+            mark = _library_mark(located, prim.name, i) or Mark(str(path), 1, 1)
+            errors.append(
+                f"{mark}: library.names: primitive '{prim.name}' has affordance "
+                f"'{prim.affordance}', not a group of affordances.groups "
+                f"({', '.join(groups) or 'none'}); add it, e.g. "
+                f"`{prim.affordance}: {{keypoints: none}}` to score it 1"
+            )
+    if errors:
+        raise SpecError(errors)
     return spec
 
 

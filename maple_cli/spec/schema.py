@@ -185,7 +185,8 @@ class AffordanceSpec(Strict):
     sharpness: float = Field(10.0, gt=0)
     """Score = 1 - tanh(sharpness * L1 distance outside the threshold box) (reference: 10)."""
     groups: dict[str, AffordanceGroup] = Field(default_factory=dict)
-    """Per affordance group (reach, grasp, push, ...); a group not listed scores 1."""
+    """Per affordance group (reach, grasp, push, ...); every group a library primitive names
+    must be listed (`keypoints: none` scores it 1), so that a typo is an error, not a 1."""
 
 
 class EntropySchedule(Strict):
