@@ -106,7 +106,10 @@ def main() -> None:
     out = ROOT / "bench" / "results"
     out.mkdir(parents=True, exist_ok=True)
     meta = {"machine": platform.platform(), "python": platform.python_version()}
-    meta["command"] = f"python bench/plans_custom.py --episodes {args.episodes} --seed {args.seed}"
+    meta["command"] = (
+        f"python bench/plans_custom.py --episodes {args.episodes} --seed {args.seed} "
+        f"--out {args.out}"
+    )
     doc = json.dumps({"meta": meta, "results": results}, indent=1)
     (out / f"{args.out}.json").write_text(doc)
     table = markdown(results)

@@ -68,10 +68,6 @@ def spec_to_yaml(spec: ExperimentSpec) -> str:
     return yaml.safe_dump(spec.model_dump(mode="json"), sort_keys=False)
 
 
-def spec_from_yaml(path: Path) -> ExperimentSpec:
-    return ExperimentSpec.model_validate(yaml.safe_load(Path(path).read_text()))
-
-
 def git_revision() -> str | None:
     """HEAD of the checkout the package runs from, '+dirty' if tracked files differ."""
 

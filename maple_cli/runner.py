@@ -14,8 +14,10 @@ not split: one interrupted is redone.
 
 from __future__ import annotations
 
+import json
 import math
 import os
+import pickle
 import random
 import time
 import traceback
@@ -26,6 +28,7 @@ from typing import Any
 
 import numpy as np
 import torch
+import yaml
 
 from maple_cli import run_folder as rf
 from maple_cli.logging.mcap_log import EpisodeLogger
@@ -64,12 +67,7 @@ def check_folder(folder: Path, resume: bool) -> str:
                 f"--runs-dir or --seed, or delete the folder"
             )
         return "fresh"
-    try:
-        info = read_run_file(info_path)
-    except RunFolderError:
-        if resume:
-            raise
-        info = {"status": "unknown"}
+    info = read_run_file(info_path)
     status = info.get("status", "unknown")
     if not resume:
         what = "finished" if status == "done" else f"started (status {status})"
@@ -91,31 +89,48 @@ def _why(e: BaseException) -> str:
     return f"{type(e).__name__}: {text[:160]}"
 
 
-def read_run_file(path: Path, keys: tuple[str, ...] = ()) -> dict[str, Any]:
-    """A run folder's JSON file as a dict holding `keys`; RunFolderError names it if not."""
-    try:
-        doc = rf.read_json(path)
-    except (OSError, ValueError) as e:
-        doc, why = None, _why(e)
-    else:
-        missing = [k for k in keys if not isinstance(doc, dict) or k not in doc]
-        why = "not a JSON object" if not isinstance(doc, dict) else f"no {', '.join(missing)}"
-        if isinstance(doc, dict) and not missing:
-            return doc
-    raise RunFolderError(
+def _damaged(path: Path, why: str) -> RunFolderError:
+    return RunFolderError(
         f"{path}: damaged ({why}); the run cannot be resumed: delete its folder to start over"
     )
+
+
+def _unreadable(path: Path, e: OSError) -> RunFolderError:
+    return RunFolderError(f"{path}: cannot be read ({_why(e)}); check the file and its access")
+
+
+def read_run_file(path: Path, keys: tuple[str, ...] = ()) -> dict[str, Any]:
+    """A run folder's JSON file as a dict holding `keys`; RunFolderError names it if not
+    (damaged: it does not parse; unreadable: the file system refused, nothing is wrong with
+    the run)."""
+    try:
+        text = Path(path).read_text()
+    except UnicodeDecodeError as e:
+        raise _damaged(path, _why(e)) from None
+    except OSError as e:
+        raise _unreadable(path, e) from None
+    try:
+        doc = json.loads(text)
+    except ValueError as e:
+        raise _damaged(path, _why(e)) from None
+    if not isinstance(doc, dict):
+        raise _damaged(path, "not a JSON object")
+    missing = [k for k in keys if k not in doc]
+    if missing:
+        raise _damaged(path, f"no {', '.join(missing)}")
+    return doc
 
 
 def saved_spec(path: Path) -> ExperimentSpec:
     """The spec a run folder was started with; RunFolderError names the file if damaged."""
     try:
-        return rf.spec_from_yaml(path)
-    except Exception as e:  # YAML or validation errors: the file is not what we wrote
-        why = _why(e)
-        raise RunFolderError(
-            f"{path}: damaged ({why}); the run cannot be resumed: delete its folder to start over"
-        ) from None
+        text = Path(path).read_text()
+    except OSError as e:
+        raise _unreadable(path, e) from None
+    try:
+        return ExperimentSpec.model_validate(yaml.safe_load(text))
+    except (yaml.YAMLError, ValueError) as e:  # pydantic's ValidationError is a ValueError
+        raise _damaged(path, _why(e)) from None
 
 
 def resume_diff(saved: ExperimentSpec, new: ExperimentSpec) -> list[str]:
@@ -319,12 +334,20 @@ class Runner:
         """Train to the end (returns final.json's content) or to a stop request (None).
 
         The environment is built first: a spec error found only there (an unknown task, a
-        keypoint the task lacks) raises SpecError before anything is written.
+        keypoint the task lacks) raises SpecError before anything is written; a crash there
+        is recorded like any other (status failed, error.log).
         """
+        build_error: Exception | None = None
         if self.env is None:
             from maple_cli.envs import build_env
+            from maple_cli.spec.loader import SpecError
 
-            self.env = build_env(self.spec)
+            try:
+                self.env = build_env(self.spec)
+            except SpecError:
+                raise
+            except Exception as e:  # a crash, not bad input: recorded below with its traceback
+                build_error = e
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
             started = None
@@ -333,11 +356,11 @@ class Runner:
                 started = read_run_file(self.folder / "run.json").get("started")
                 try:
                     state = rf.load_checkpoint(self.folder)
-                except Exception as e:
-                    raise RunFolderError(
-                        f"{self.folder / rf.CHECKPOINT}: damaged ({_why(e)}); "
-                        "the run cannot be resumed: delete its folder to start over"
-                    ) from None
+                except OSError as e:
+                    raise _unreadable(self.folder / rf.CHECKPOINT, e) from None
+                except (RuntimeError, EOFError, pickle.UnpicklingError) as e:
+                    # a cut or corrupted file (torch reports a broken zip as RuntimeError)
+                    raise _damaged(self.folder / rf.CHECKPOINT, _why(e)) from None
             self._start_info(started)
             spec_yaml = rf.spec_to_yaml(self.spec).encode()
             rf.atomic_write_bytes(self.folder / "spec.yaml", spec_yaml)
@@ -345,6 +368,8 @@ class Runner:
             self._close()
             raise
         try:
+            if build_error is not None:
+                raise build_error
             self._build()
             if state is not None:
                 self._load(state)

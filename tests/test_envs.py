@@ -195,6 +195,23 @@ def test_a_task_of_your_own_is_imported_by_module(tmp_path: Path, monkeypatch) -
     assert not any(name.startswith("Maple") for name in known)
 
 
+def test_a_task_of_your_own_must_take_robosuites_arguments(tmp_path: Path, monkeypatch) -> None:
+    from maple_cli.spec.loader import SpecError
+
+    (tmp_path / "narrow_tasks_mod.py").write_text(
+        "from maple_cli.envs.tasks import MapleLift\n\n\n"
+        "class NarrowLift(MapleLift):\n"
+        "    def __init__(self, robots, controller_configs=None):\n"
+        "        super().__init__(robots=robots, controller_configs=controller_configs)\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    spec = load_spec(
+        ROOT / "specs/lift.yaml", overrides=["task.env=NarrowLift", "task.module=narrow_tasks_mod"]
+    )
+    with pytest.raises(SpecError, match=r"task\.env: NarrowLift does not take '\w+', an argument"):
+        build_env(spec)
+
+
 def test_a_task_module_that_does_not_import_is_a_spec_error() -> None:
     from maple_cli.spec.loader import SpecError
 
@@ -211,5 +228,5 @@ def test_a_primitive_naming_a_missing_box_is_a_spec_error(tmp_path: Path) -> Non
     )
     (tmp_path / "reach.yaml").write_text(text)
     spec = load_spec(ROOT / "specs/lift.yaml", overrides=[f"library.dirs=[{tmp_path}]"])
-    with pytest.raises(SpecError, match=r"workspace\.bounds: primitive 'reach'.*'nobox'"):
+    with pytest.raises(SpecError, match=r"reach\.yaml: primitive 'reach'.*'nobox'"):
         build_env(spec)

@@ -97,9 +97,24 @@ def test_spec_errors_found_by_the_task_exit_2_and_write_nothing(
     out = maple_in_process(
         "run", "specs/lift.yaml", "--set", override, "--runs-dir", str(tmp_path), "--no-progress"
     )
-    assert out.exit_code == 2, out.stderr
-    assert message in out.stderr and "Traceback" not in out.stderr, out.stderr
+    assert out.exit_code == 2 and isinstance(out.exception, SystemExit), out.stderr
+    assert message in out.stderr, out.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_crash_while_building_the_task_is_recorded(tmp_path: Path) -> None:
+    """Not bad input the checks know: a runtime failure, with its traceback in error.log."""
+    import json
+
+    out = maple_in_process(
+        "run", "specs/lift.yaml", "--set", "task.kwargs.table_full_size=5",
+        "--runs-dir", str(tmp_path), "--no-progress",
+    )  # fmt: skip
+    folder = tmp_path / "lift" / "maple" / "seed_0"
+    assert out.exit_code == 1, out.stderr
+    assert f"(traceback in {folder / 'error.log'})" in out.stderr, out.stderr
+    assert json.loads((folder / "run.json").read_text())["status"] == "failed"
+    assert "Traceback" in (folder / "error.log").read_text()
 
 
 @pytest.mark.parametrize(

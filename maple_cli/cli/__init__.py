@@ -35,9 +35,8 @@ def main() -> None:
     one line on stderr, exit 2, like every other bad input; --help is unchanged."""
     try:
         code = app(standalone_mode=False, prog_name="maple")
-    except NoArgsIsHelpError as e:  # `maple spec`: the group's help, as before
-        typer.echo(e.ctx.get_help())
-        sys.exit(0)
+    except NoArgsIsHelpError:  # `maple`, `maple spec`: typer printed the help; exit 2
+        sys.exit(BAD_INPUT)
     except UsageError as e:
         where = e.ctx.command_path if e.ctx is not None else "maple"
         typer.echo(f"error: {e.format_message()} (see `{where} --help`)", err=True)

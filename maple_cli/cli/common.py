@@ -13,7 +13,7 @@ from rich.console import Console
 OK, RUNTIME_ERROR, BAD_INPUT = 0, 1, 2
 """Exit codes of every command."""
 
-stderr = Console(stderr=True, highlight=False, soft_wrap=True)  # one line stays one line
+stderr = Console(stderr=True, highlight=False)
 stdout = Console(highlight=False)
 
 

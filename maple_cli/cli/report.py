@@ -95,9 +95,12 @@ def report(
         stdout.file.write(to_json(rep, figures))
     if fmt != "table":
         for line in rep.health + rep.warnings:
-            stderr.print(f"warning: {line}", markup=False)
+            stderr.print(f"warning: {line}", markup=False, soft_wrap=True)
     if not no_files:
-        stderr.print(f"wrote {folder}/report.md, report.json, report.csv, {len(figures)} PNG(s)")
+        stderr.print(
+            f"wrote {folder}/report.md, report.json, report.csv, {len(figures)} PNG(s)",
+            soft_wrap=True,
+        )
 
 
 def episodes(
@@ -117,7 +120,7 @@ def episodes(
     got = read_episodes(run, modes=("eval",) if eval_only else MODES)
     rows = got.episodes[-last:] if last else got.episodes
     for w in got.warnings:
-        stderr.print(f"warning: {w}", markup=False)
+        stderr.print(f"warning: {w}", markup=False, soft_wrap=True)
     if as_json:
         emit_json({"run": str(run), "episodes": rows, "warnings": got.warnings})
         return

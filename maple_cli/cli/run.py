@@ -132,9 +132,9 @@ def run(
                 fail([f"{folder}: --resume with a different spec ({d})" for d in diffs])
         epoch = read_run_file(folder / "run.json", ("epoch",))["epoch"] if state == "done" else 0
         if state == "done" and spec.train.epochs <= epoch:
-            final = read_run_file(folder / "final.json")
             typer.echo(f"{folder}: already finished; nothing to resume", err=True)
             if as_json:
+                final = read_run_file(folder / "final.json")
                 emit_json({"run_folder": str(folder), "status": "done", **final})
             raise typer.Exit(OK)
         runner = Runner(

@@ -54,10 +54,14 @@ def _check_task(path: Path) -> None:
     are checked later, when `maple run`/`rollout` builds the task, before writing anything."""
     from maple_cli.envs.factory import task_class
 
+    spec = load_spec(path)
     try:
-        task_class(load_spec(path))
+        task_class(spec)
     except SpecError as exc:
         raise SpecError(locate_errors(exc.errors, resolve_spec(path))) from None
+    except Exception as e:  # the task's own module is broken (a syntax error, a bad import)
+        error = f"task.module: importing '{spec.task.module}' raised {type(e).__name__}: {e}"
+        raise SpecError(locate_errors([error], resolve_spec(path))) from None
 
 
 def spec_show(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import re
 
 import robosuite
 
@@ -10,7 +11,7 @@ from maple_cli.envs.controller import osc_config
 from maple_cli.envs.pamdp import PrimitiveEnv
 from maple_cli.envs.tasks import TASKS
 from maple_cli.primitives.interpreter import BindError, check_primitive
-from maple_cli.spec.loader import SpecError
+from maple_cli.spec.loader import SpecError, primitive_path
 from maple_cli.spec.primitive import PrimitiveSpec
 from maple_cli.spec.schema import ExperimentSpec
 
@@ -49,9 +50,17 @@ def make_robosuite_env(spec: ExperimentSpec, render: bool = False):
     try:
         env = cls(**kwargs)
     except TypeError as e:
-        if "unexpected keyword argument" not in str(e):
+        m = re.search(r"unexpected keyword argument '(\w+)'", str(e))
+        if m is None:
             raise
-        raise SpecError([f"task.kwargs: {task.env} does not take it ({e})"]) from None
+        if m.group(1) in task.kwargs:
+            raise SpecError([f"task.kwargs: {task.env} does not take it ({e})"]) from None
+        raise SpecError(
+            [
+                f"task.env: {task.env} does not take '{m.group(1)}', an argument maple gives "
+                "every task; its constructor must accept robosuite's ManipulationEnv arguments"
+            ]
+        ) from None
     except KeyError as e:
         if e.args != (task.robot,):
             raise
@@ -74,10 +83,12 @@ def task_class(spec: ExperimentSpec) -> type:
     if task.module is not None:
         try:
             importlib.import_module(task.module)
-        except Exception as e:
+        except ModuleNotFoundError as e:
+            if e.name is None or not task.module.startswith(e.name):
+                raise  # the module was found; something it imports is missing
             raise SpecError(
                 [
-                    f"task.module: cannot import '{task.module}' ({type(e).__name__}: {e}); "
+                    f"task.module: cannot import '{task.module}' (no module '{e.name}'); "
                     "install it or put its folder on PYTHONPATH"
                 ]
             ) from None
@@ -121,7 +132,11 @@ def build_env(
         try:
             check_primitive(prim, spec.workspace)
         except BindError as e:
-            raise SpecError([f"workspace.bounds: {e}"]) from None
+            try:
+                where = str(primitive_path(prim.name, spec.library.dirs))
+            except FileNotFoundError:
+                where = f"library.names: {prim.name}"
+            raise SpecError([f"{where}: {e}"]) from None
     env = make_robosuite_env(spec, render=render)
     try:
         check_keypoints(spec, env)
