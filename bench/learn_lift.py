@@ -1,7 +1,8 @@
 """Learning curves of `maple` and `atomic` on Lift under the same CPU-sized budget.
 
-Runs both baselines as `maple run specs/lift.yaml --baseline B --budget quick --resume`
-(in parallel, one torch thread each) into runs/bench_learn_lift/, and every minute rewrites
+Runs both baselines as `maple run specs/lift.yaml --baseline B --budget quick` (with
+`--resume` where a run was started), in parallel, one torch thread each, into
+runs/bench_learn_lift/, and every minute rewrites
 bench/results/learn_lift.json and learn_lift.png from their metrics.jsonl, so partial
 results exist while it runs. Killed, it resumes: run it again with the same arguments.
 
@@ -160,7 +161,10 @@ def main() -> int:
     for b in launch:
         cmd = [sys.executable, "-m", "maple_cli", "run", "specs/lift.yaml", "--baseline", b,
                "--budget", args.budget, "--seed", str(args.seed), "--runs-dir",
-               str(args.runs_dir), "--resume", "--threads", "1"]  # fmt: skip
+               str(args.runs_dir), "--threads", "1"]  # fmt: skip
+        folder = args.runs_dir / spec_name / b / seed_dir
+        if folder.is_dir() and any(folder.iterdir()):
+            cmd.append("--resume")  # started earlier: continue it
         for s in args.sets:
             cmd += ["--set", s]
         log = open(RESULTS / f"{args.name}_{b}.log", "a")  # noqa: SIM115 (lives with the child)
