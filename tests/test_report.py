@@ -184,6 +184,8 @@ def test_damaged_inputs_give_warnings_not_tracebacks(tmp_path: Path) -> None:
     (bad / "run.json").write_text("{not json")
     odd = make_run(root, "stack", "Stack", "maple", 0, success=0.5)
     (odd / "metrics.jsonl").write_bytes(b"\xff\xfe not utf-8\n")
+    with open(d / "metrics.jsonl", "a") as f:
+        f.write('\n{"epoch": 3, "atomic_steps": 10, "reward_norm": NaN}\n')
     huge = make_run(root, "wipe", "Wipe", "maple", 0, success=0.5)
     (huge / "run.json").write_text('{"status": "done", "seed": 1e400}')
     loaded, warnings = load_runs(root)
@@ -194,6 +196,7 @@ def test_damaged_inputs_give_warnings_not_tracebacks(tmp_path: Path) -> None:
     assert "door/maple/seed_0: run.json unreadable" in health
     assert "stack/maple/seed_0: metrics.jsonl unreadable" in health
     assert "is not an integer (shown as -1)" in health
+    assert "1 row(s) without finite numbers" in health
     assert rep.curves["Lift"]["maple"].mean == [1.0, 2.0]
 
 

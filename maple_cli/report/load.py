@@ -8,6 +8,7 @@ never an exception, so that a partial sweep reports what it has.
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -123,6 +124,14 @@ def _fill_from_path(info: dict, path: Path, root: Path) -> None:
     info.setdefault("task", info["name"])
 
 
+def _usable_metrics(row: dict) -> bool:
+    """An evaluation row the curves can use: finite numeric atomic_steps and reward_norm."""
+    values = (row.get("atomic_steps"), row.get("reward_norm"))
+    return all(
+        isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in values
+    )
+
+
 def load_run(path: Path, root: Path, deep: bool = False) -> Run:
     """One run folder; `deep` salvages every segment to find damage inside closed files."""
     info, err = _read_json(path / "run.json")
@@ -140,8 +149,14 @@ def load_run(path: Path, root: Path, deep: bool = False) -> Run:
     except (TypeError, ValueError, OverflowError):
         run.issues.append(f"run.json seed {run.info['seed']!r} is not an integer (shown as -1)")
         run.info["seed"] = -1
-    run.metrics, bad = _read_jsonl(path / "metrics.jsonl")
+    rows, bad = _read_jsonl(path / "metrics.jsonl")
     run.issues += bad
+    run.metrics = [m for m in rows if _usable_metrics(m)]
+    if len(run.metrics) < len(rows):
+        run.issues.append(
+            f"metrics.jsonl: {len(rows) - len(run.metrics)} row(s) without finite numbers for "
+            "atomic_steps and reward_norm (left out of the curves)"
+        )
     final, err = _read_json(path / "final.json")
     run.final = final if isinstance(final, dict) else None
     if final is not None and not isinstance(_rate(run.final), float):
