@@ -130,8 +130,10 @@ def run(
             diffs = resume_diff(saved_spec(folder / "spec.yaml"), spec)
             if diffs:
                 fail([f"{folder}: --resume with a different spec ({d})" for d in diffs])
-        epoch = read_run_file(folder / "run.json", ("epoch",))["epoch"] if state == "done" else 0
-        if state == "done" and spec.train.epochs <= epoch:
+        if (
+            state == "done"
+            and spec.train.epochs <= read_run_file(folder / "run.json", ("epoch",))["epoch"]
+        ):
             typer.echo(f"{folder}: already finished; nothing to resume", err=True)
             if as_json:
                 final = read_run_file(folder / "final.json")

@@ -67,11 +67,7 @@ def make_robosuite_env(spec: ExperimentSpec, render: bool = False):
         raise SpecError(
             [f"task.robot: robosuite has no robot '{task.robot}' (e.g. Panda)"]
         ) from None
-    if not hasattr(env, "maple_points"):
-        raise SpecError(
-            [f"task.env: '{task.env}' has no maple_points(); use one of {', '.join(known_tasks())}"]
-        )
-    return env
+    return env  # task_class made sure it has maple_points()
 
 
 def task_class(spec: ExperimentSpec) -> type:
@@ -140,21 +136,7 @@ def build_env(
     env = make_robosuite_env(spec, render=render)
     try:
         check_keypoints(spec, env)
-        check_observations(spec, env)
-        return PrimitiveEnv(spec, env, library)
+        return PrimitiveEnv(spec, env, library)  # its first reset checks task.observations
     except BaseException:
         env.close()
         raise
-
-
-def check_observations(spec: ExperimentSpec, env) -> None:
-    """Every task.observations key must be one the task produces."""
-    obs = env.reset()
-    missing = [k for k in spec.task.observations if k not in obs]
-    if missing:
-        raise SpecError(
-            [
-                f"task.observations: {', '.join(repr(k) for k in missing)} not produced by "
-                f"{spec.task.env} (known: {', '.join(sorted(obs))})"
-            ]
-        )

@@ -16,6 +16,7 @@ import numpy as np
 from maple_cli.envs import affordance
 from maple_cli.envs.controller import ArmController
 from maple_cli.primitives.interpreter import ProgramRun, bind, reached_point
+from maple_cli.spec.loader import SpecError
 from maple_cli.spec.primitive import PrimitiveSpec
 from maple_cli.spec.schema import ExperimentSpec
 
@@ -72,7 +73,17 @@ class PrimitiveEnv:
         return self._last_obs
 
     def _vector(self, obs: dict) -> np.ndarray:
-        return np.concatenate([np.ravel(obs[k]) for k in self._obs_keys]).astype(np.float32)
+        try:
+            parts = [np.ravel(obs[k]) for k in self._obs_keys]
+        except KeyError:  # first seen at the reset in __init__, while the task is built
+            missing = ", ".join(repr(k) for k in self._obs_keys if k not in obs)
+            raise SpecError(
+                [
+                    f"task.observations: {missing} not produced by {self.spec.task.env} "
+                    f"(known: {', '.join(sorted(obs))})"
+                ]
+            ) from None
+        return np.concatenate(parts).astype(np.float32)
 
     def points(self) -> dict[str, np.ndarray]:
         """The task's named points now (keypoints and plans refer to them)."""

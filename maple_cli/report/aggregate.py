@@ -130,10 +130,10 @@ def learning_curves(runs: list[Run], col: dict[str, str]) -> dict[str, dict[str,
     for (task, method), group in by.items():
         points: dict[int, list[tuple[float, float]]] = defaultdict(list)
         for r in group:
-            for i, m in enumerate(r.metrics):
-                x, y, e = m.get("atomic_steps"), m.get("reward_norm"), m.get("epoch", i)
-                if all(isinstance(v, int | float) and not isinstance(v, bool) for v in (x, y, e)):
-                    points[int(e)].append((float(x), float(y)))
+            for i, m in enumerate(r.metrics):  # load_run kept rows with finite x and y
+                e = m.get("epoch", i)
+                if isinstance(e, int | float) and not isinstance(e, bool):
+                    points[int(e)].append((float(m["atomic_steps"]), float(m["reward_norm"])))
         if not points:
             continue
         epochs = sorted(points)

@@ -479,7 +479,6 @@ def validate_file(path: str | Path) -> str:
         probe = merge(Located(copy.deepcopy(_PROBE), {}), resolved)
         _validate(ExperimentSpec, probe, str(path))
         return "defaults"
-    load_spec(path)
-    for section in ("baselines", "budgets"):  # the files `maple run` would merge
-        read_sidecar(find_sidecar(path, f"{section}.yaml"), section)
+    load_spec(path)  # merges (and so checks) the baselines file
+    read_sidecar(find_sidecar(path, "budgets.yaml"), "budgets")  # `maple run` merges it too
     return "spec"
