@@ -58,6 +58,10 @@ class TaskSpec(Strict):
     (Door, Wipe), orientation held at its initial value."""
     control_freq: int = Field(10, gt=0)
     """Control steps per simulated second (reference: 10 Hz)."""
+    control_loop: Literal["fast", "robosuite"] = "fast"
+    """fast: maple's lean substep loop (the same OSC_POSE and gripper torques as robosuite
+    1.5.2, computed with direct MuJoCo calls; same physics); robosuite: robosuite's own
+    per-substep controller stack, to compare against."""
     horizon: int = Field(150, gt=0)
     """Episode budget in atomic steps (paper: 150, Wipe 300)."""
     reward_scale: float = Field(5.0, gt=0)
