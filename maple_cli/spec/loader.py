@@ -17,152 +17,65 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
 from pydantic import BaseModel, ValidationError
 
+from maple_cli.spec.errors import Mark, SpecError
 from maple_cli.spec.primitive import PrimitiveSpec
+from maple_cli.spec.reader import Located, Path_, YamlProblem, parse_yaml, read_yaml
 from maple_cli.spec.schema import BaselinesFile, BudgetsFile, ExperimentSpec
 
+__all__ = ["Located", "Mark", "SpecError", "read_yaml"]  # re-exported for older imports
+
+PACKAGE_DATA = Path(__file__).resolve().parents[1] / "data"
+"""Where a wheel ships the project's YAML (maple_cli/data/specs, maple_cli/data/primitives)."""
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
-SPECS_DIR = PROJECT_ROOT / "specs"
-PRIMITIVES_DIR = PROJECT_ROOT / "primitives"
+"""The checkout (or editable install) root, holding specs/ and primitives/."""
+
+
+def shipped_dir(name: str) -> Path:
+    """The folder of the shipped `specs` or `primitives`: the package's data when installed
+    from a wheel, else the checkout's top-level folder."""
+    packaged = PACKAGE_DATA / name
+    return packaged if packaged.is_dir() else PROJECT_ROOT / name
+
+
+SPECS_DIR = shipped_dir("specs")
+PRIMITIVES_DIR = shipped_dir("primitives")
 LOADER_KEYS = ("extends", "abstract")
 """Top-level keys the loader consumes: `extends: parent.yaml`; `abstract: true` marks a
 file of shared defaults that is validated section by section but never run."""
-
-Path_ = tuple[Any, ...]
-
-
-@dataclass(frozen=True)
-class Mark:
-    """Where a value was written."""
-
-    file: str
-    line: int
-    col: int
-
-    def __str__(self) -> str:
-        return f"{self.file}:{self.line}:{self.col}" if self.line else self.file
-
-
-class SpecError(Exception):
-    """Bad input in a spec, a primitive or an override; `errors` are one-line messages."""
-
-    def __init__(self, errors: Sequence[str]):
-        self.errors = list(errors)
-        super().__init__("\n".join(self.errors))
-
-
-@dataclass
-class Located:
-    """A plain YAML value plus the Mark of every path inside it."""
-
-    data: Any
-    marks: dict[Path_, Mark]
 
 
 def _dotted(path: Path_) -> str:
     return ".".join(str(p) for p in path) or "(root)"
 
 
-def _to_python(node: yaml.Node, file: str, path: Path_, marks: dict[Path_, Mark]) -> Any:
-    if isinstance(node, yaml.MappingNode):
-        out: dict[Any, Any] = {}
-        for key_node, value_node in node.value:
-            key = (
-                yaml.SafeLoader(str(key_node.value)).get_single_data()
-                if isinstance(key_node, yaml.ScalarNode)
-                else None
-            )
-            if key is None or isinstance(key, dict | list):
-                m = key_node.start_mark
-                raise SpecError(
-                    [
-                        f"{file}:{m.line + 1}:{m.column + 1}: "
-                        f"{_dotted(path)}: keys must be plain names"
-                    ]
-                )
-            if key in out:
-                m = key_node.start_mark
-                raise SpecError(
-                    [f"{file}:{m.line + 1}:{m.column + 1}: {_dotted((*path, key))}: duplicate key"]
-                )
-            m = key_node.start_mark
-            marks[(*path, key)] = Mark(file, m.line + 1, m.column + 1)
-            out[key] = _to_python(value_node, file, (*path, key), marks)
-        return out
-    if isinstance(node, yaml.SequenceNode):
-        items = []
-        for i, item in enumerate(node.value):
-            m = item.start_mark
-            marks[(*path, i)] = Mark(file, m.line + 1, m.column + 1)
-            items.append(_to_python(item, file, (*path, i), marks))
-        return items
-    constructor = yaml.SafeLoader("")
-    return constructor.construct_object(node, deep=True)
-
-
-def read_yaml(path: Path) -> Located:
-    """Parse one YAML file into a Located mapping; any problem is a SpecError."""
-    file = str(path)
-    if not path.exists():
-        raise SpecError([f"{file}:1:1: (file): no such file; check the path"])
-    if path.is_dir():
-        raise SpecError([f"{file}:1:1: (file): is a directory; give a .yaml file"])
-    try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SpecError([f"{file}:1:1: (file): cannot be read ({exc})"]) from None
-    try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
-    except yaml.MarkedYAMLError as exc:
-        m = exc.problem_mark or exc.context_mark
-        where = f"{m.line + 1}:{m.column + 1}" if m else "1:1"
-        raise SpecError([f"{file}:{where}: yaml: {exc.problem or exc.context}"]) from None
-    except yaml.YAMLError as exc:
-        raise SpecError([f"{file}:1:1: yaml: {exc}"]) from None
-    if node is None:
-        raise SpecError([f"{file}:1:1: (root): the file is empty; it needs a YAML mapping"])
-    marks: dict[Path_, Mark] = {
-        (): Mark(file, node.start_mark.line + 1, node.start_mark.column + 1)
-    }
-    try:
-        data = _to_python(node, file, (), marks)
-    except yaml.YAMLError as exc:
-        raise SpecError([f"{file}:1:1: yaml: {exc}"]) from None
-    if not isinstance(data, dict):
-        raise SpecError(
-            [
-                f"{marks[()]}: (root): expected a mapping of keys to values, "
-                f"got {type(data).__name__}"
-            ]
-        )
-    return Located(data, marks)
-
-
 def merge(base: Located, top: Located) -> Located:
     """Deep-merge `top` onto `base`: mappings merge, everything else replaces."""
     data = copy.deepcopy(base.data)
-    marks = dict(base.marks)
+    replaced: set[Path_] = set()
+    descended: list[Path_] = []
 
     def walk(dst: dict, src: dict, path: Path_) -> None:
         for key, value in src.items():
             p = (*path, key)
             if isinstance(value, dict) and isinstance(dst.get(key), dict):
-                if p in top.marks:
-                    marks[p] = top.marks[p]
+                descended.append(p)
                 walk(dst[key], value, p)
                 continue
-            for old in [m for m in marks if m[: len(p)] == p]:
-                del marks[old]
+            replaced.add(p)
             dst[key] = copy.deepcopy(value)
-            marks.update({m: v for m, v in top.marks.items() if m[: len(p)] == p})
+
+    def under_replaced(m: Path_) -> bool:
+        return any(m[:n] in replaced for n in range(1, len(m) + 1))
 
     walk(data, top.data, ())
+    marks = {m: v for m, v in base.marks.items() if not under_replaced(m)}
+    marks.update({m: v for m, v in top.marks.items() if under_replaced(m)})
+    marks.update({p: top.marks[p] for p in descended if p in top.marks})
     return Located(data, marks)
 
 
@@ -202,9 +115,11 @@ def _overrides_from_set(items: Iterable[str]) -> Located:
         if not sep or not key.strip():
             raise SpecError([f"{where}: (set): expected dotted.key=VALUE"])
         try:
-            value = yaml.safe_load(raw) if raw.strip() else None
-        except yaml.YAMLError:
-            raise SpecError([f"{where}: {key}: the value is not valid YAML"]) from None
+            value = parse_yaml(raw, str(where))[0] if raw.strip() else None
+        except YamlProblem as exc:
+            raise SpecError(
+                [f"{where}: {key}: the value is not valid YAML ({exc.message})"]
+            ) from None
         parts = key.strip().split(".")
         node = data
         for i, part in enumerate(parts):
