@@ -1,10 +1,14 @@
 """The training loop of Algorithm 1: warm-up, epochs of (explore, train), evaluate, checkpoint.
 
-One replay transition per primitive call; the discount is per call (the agent's gamma). A
-call whose info says `discard` (it overran the episode's atomic-step budget) is not stored
-and ends the episode. Exploration episodes never cross an epoch boundary: an epoch collects
-whole episodes until it has `train.expl_steps_per_epoch` atomic steps, so a checkpoint
-never has to hold a simulator mid-episode.
+One replay transition per primitive call; the discount is per call (the agent's gamma). An
+episode ends only when its atomic-step budget is spent (PrimitiveEnv's `done` is
+`steps_used >= horizon`; no task ends an episode on success or failure): that is a time
+limit, not a terminal state, so every stored transition is non-terminal and the SAC target
+bootstraps through the last call of an episode. A call whose info says `discard` (it
+overran the budget) is not stored and ends the episode. Exploration episodes never cross
+an epoch boundary: an epoch collects whole episodes until it has
+`train.expl_steps_per_epoch` atomic steps, so a checkpoint never has to hold a simulator
+mid-episode.
 
 Every place where the loop may stop (between episodes, between gradient steps) is a safe
 point: a stop request (Ctrl-C) writes a checkpoint there, and `resume` continues from it
@@ -14,7 +18,6 @@ not split: one interrupted is redone.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import pickle
@@ -22,7 +25,7 @@ import random
 import time
 import traceback
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -32,14 +35,12 @@ import yaml
 
 from maple_cli import run_folder as rf
 from maple_cli.logging.mcap_log import EpisodeLogger
-from maple_cli.process import pid_alive
+from maple_cli.run_folder import RunFolderError as RunFolderError
+from maple_cli.run_folder import check_folder as check_folder
+from maple_cli.run_folder import read_run_file as read_run_file
 from maple_cli.spec.schema import ExperimentSpec
 
 ProgressFn = Callable[[dict[str, Any]], None]
-
-
-class RunFolderError(Exception):
-    """The run folder cannot be used as asked (bad input: exit 2)."""
 
 
 def resolve_device(name: str) -> torch.device:
@@ -50,87 +51,16 @@ def resolve_device(name: str) -> torch.device:
     return torch.device(name)
 
 
-def check_folder(folder: Path, resume: bool) -> str:
-    """'fresh', 'resume' or 'done'; raises RunFolderError when the folder must not be used."""
-    info_path = folder / "run.json"
-    if not info_path.is_file():
-        if not (folder.exists() and any(folder.iterdir())):
-            if resume:
-                raise RunFolderError(
-                    f"{folder}: no run to resume here; check --runs-dir and --seed, or run "
-                    f"without --resume to start one"
-                )
-            return "fresh"
-        if not resume:
-            raise RunFolderError(
-                f"{folder}: exists and is not empty; pass --resume, choose another "
-                f"--runs-dir or --seed, or delete the folder"
-            )
-        return "fresh"
-    info = read_run_file(info_path)
-    status = info.get("status", "unknown")
-    if not resume:
-        what = "finished" if status == "done" else f"started (status {status})"
-        raise RunFolderError(
-            f"{folder}: a run was already {what} here; pass --resume to continue it, or "
-            f"choose another --runs-dir or --seed, or delete the folder"
-        )
-    pid = info.get("pid")
-    if status == "running" and isinstance(pid, int) and pid != os.getpid() and pid_alive(pid):
-        raise RunFolderError(f"{folder}: process {pid} is still running this run; stop it first")
-    if status == "done":
-        return "done"
-    return "resume"
-
-
-def _why(e: BaseException) -> str:
-    """An exception as a short clause: its type and the first sentence of its first line."""
-    text = (str(e).splitlines() or [""])[0].split(". ")[0]
-    return f"{type(e).__name__}: {text[:160]}"
-
-
-def _damaged(path: Path, why: str) -> RunFolderError:
-    return RunFolderError(
-        f"{path}: damaged ({why}); the run cannot be resumed: delete its folder to start over"
-    )
-
-
-def _unreadable(path: Path, e: OSError) -> RunFolderError:
-    return RunFolderError(f"{path}: cannot be read ({_why(e)}); check the file and its access")
-
-
-def read_run_file(path: Path, keys: tuple[str, ...] = ()) -> dict[str, Any]:
-    """A run folder's JSON file as a dict holding `keys`; RunFolderError names it if not
-    (damaged: it does not parse; unreadable: the file system refused, nothing is wrong with
-    the run)."""
-    try:
-        text = Path(path).read_text()
-    except UnicodeDecodeError as e:
-        raise _damaged(path, _why(e)) from None
-    except OSError as e:
-        raise _unreadable(path, e) from None
-    try:
-        doc = json.loads(text)
-    except ValueError as e:
-        raise _damaged(path, _why(e)) from None
-    if not isinstance(doc, dict):
-        raise _damaged(path, "not a JSON object")
-    missing = [k for k in keys if k not in doc]
-    if missing:
-        raise _damaged(path, f"no {', '.join(missing)}")
-    return doc
-
-
 def saved_spec(path: Path) -> ExperimentSpec:
     """The spec a run folder was started with; RunFolderError names the file if damaged."""
     try:
         text = Path(path).read_text()
     except OSError as e:
-        raise _unreadable(path, e) from None
+        raise rf.unreadable(path, e) from None
     try:
         return ExperimentSpec.model_validate(yaml.safe_load(text))
     except (yaml.YAMLError, ValueError) as e:  # pydantic's ValidationError is a ValueError
-        raise _damaged(path, _why(e)) from None
+        raise rf.damaged(path, rf.short_reason(e)) from None
 
 
 def resume_diff(saved: ExperimentSpec, new: ExperimentSpec) -> list[str]:
@@ -159,23 +89,84 @@ class EpisodeResult:
     sketch: list[str] = field(default_factory=list)
 
 
-def _new_counters() -> dict[str, Any]:
-    return {
-        "atomic_steps": 0,  # exploration + warm-up atomic steps: the x-axis of every curve
-        "warmup_steps": 0,
-        "epoch": 0,  # completed epochs
-        "epoch_expl_steps": 0,
-        "epoch_train_steps": 0,
-        "grad_steps": 0,
-        "transitions": 0,
-        "train_episodes": 0,
-        "eval_episodes": 0,
-        "sim_steps": 0,  # every atomic step simulated (eval included): the logs' clock
-        "wall_s": 0.0,
-        "metrics_rows": 0,
-        "last_success": None,
-        "since_eval": {"loss_sums": {}, "updates": 0, "train_s": 0.0, "alphas": {}},
-    }
+@dataclass
+class SinceEval:
+    """What the gradient steps since the last evaluation add up to (its metrics row)."""
+
+    loss_sums: dict[str, float] = field(default_factory=dict)
+    updates: int = 0
+    train_s: float = 0.0
+    alphas: dict[str, float] = field(default_factory=dict)
+    """The latest of each temperature (TEMPERATURES): values, not sums."""
+
+    def updates_per_s(self) -> float | None:
+        return self.updates / self.train_s if self.train_s > 0 else None
+
+
+TEMPERATURES = ("alpha_task", "alpha_param")
+"""The keys of Agent.update's output that are temperatures; every other key is a loss or
+a diagnostic, averaged over the updates between evaluations."""
+
+
+@dataclass
+class Counters:
+    """Where a run stands; saved in every checkpoint (as a plain dict, `state_dict`)."""
+
+    atomic_steps: int = 0
+    """Exploration + warm-up atomic steps: the x-axis of every curve."""
+    warmup_steps: int = 0
+    epoch: int = 0
+    """Completed epochs."""
+    epoch_expl_steps: int = 0
+    epoch_train_steps: int = 0
+    grad_steps: int = 0
+    transitions: int = 0
+    train_episodes: int = 0
+    eval_episodes: int = 0
+    sim_steps: int = 0
+    """Every atomic step simulated (evaluation included): the logs' clock."""
+    wall_s: float = 0.0
+    metrics_rows: int = 0
+    last_success: float | None = None
+    last_updates_per_s: float | None = None
+    since_eval: SinceEval = field(default_factory=SinceEval)
+
+    def state_dict(self) -> dict[str, Any]:
+        """Plain values only, so a checkpoint never pickles a reference to this class."""
+        return asdict(self)
+
+    @classmethod
+    def from_state_dict(cls, d: dict[str, Any]) -> Counters:
+        """The counters of a checkpoint (checkpoint format 1: the dict state_dict writes);
+        ValueError names what does not fit."""
+        if not isinstance(d, dict) or not isinstance(d.get("since_eval"), dict):
+            raise ValueError("counters are not a dict with since_eval")
+        for kind, names, given in (
+            ("counters", {f.name for f in fields(cls)}, d),
+            ("since_eval counters", {f.name for f in fields(SinceEval)}, d["since_eval"]),
+        ):
+            unknown = sorted(set(given) - names)
+            if unknown:
+                raise ValueError(f"unknown {kind} {', '.join(map(str, unknown))}")
+        since = SinceEval(**d["since_eval"])
+        return cls(**{k: v for k, v in d.items() if k != "since_eval"}, since_eval=since)
+
+
+CHECKPOINT_FORMAT = 1
+"""The layout of checkpoints/latest.pt this runner writes and reads."""
+
+
+def checkpoint_counters(folder: Path, state: Any) -> Counters:
+    """The counters of a loaded checkpoint; RunFolderError (damaged) when the checkpoint is
+    of another format or its counters do not fit this runner's."""
+    path = folder / rf.CHECKPOINT
+    fmt = state.get("format") if isinstance(state, dict) else None
+    if fmt != CHECKPOINT_FORMAT:
+        raise rf.damaged(path, f"checkpoint format {fmt!r}, this maple reads {CHECKPOINT_FORMAT}")
+    try:
+        return Counters.from_state_dict(state.get("counters"))
+    except (TypeError, ValueError) as e:
+        raise rf.damaged(path, f"counters: {e}") from None
 
 
 class Runner:
@@ -209,7 +200,7 @@ class Runner:
         self._open_segment: int | None = None
         self._logger_state: dict[str, Any] | None = None
         self.metrics = rf.MetricsFile(self.folder / "metrics.jsonl")
-        self.c = _new_counters()
+        self.c = Counters()
         self._session_t0 = time.monotonic()
         self._wall_base = 0.0
         self._t_step = 0.015  # seconds per atomic step and per update, refined as it runs
@@ -250,7 +241,7 @@ class Runner:
         )
         if self._logger_state:
             self.logger.load_state_dict(self._logger_state)
-        self._segment(self.c["epoch"])
+        self._segment(self.c.epoch)
 
     def _segment(self, epoch: int) -> None:
         if self.logger is not None and epoch != self._open_segment:
@@ -261,9 +252,9 @@ class Runner:
         self.info.update(
             status=status,
             updated=rf.now_iso(),
-            epoch=self.c["epoch"],
+            epoch=self.c.epoch,
             total_epochs=self.spec.train.epochs,
-            atomic_steps=self.c["atomic_steps"],
+            atomic_steps=self.c.atomic_steps,
             error=error,
         )
         rf.atomic_write_json(self.folder / "run.json", self.info)
@@ -295,9 +286,9 @@ class Runner:
         return self._wall_base + time.monotonic() - self._session_t0
 
     def _save(self) -> None:
-        self.c["wall_s"] = self._wall()
+        self.c.wall_s = self._wall()
         state = {
-            "format": 1,
+            "format": CHECKPOINT_FORMAT,
             "agent": self.agent.state_dict(),
             "buffer": self.buffer.state_dict(),
             "rng": {
@@ -307,7 +298,7 @@ class Runner:
                 "torch": torch.get_rng_state(),
                 "cuda": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else None,
             },
-            "counters": self.c,
+            "counters": self.c.state_dict(),
             "logger": self.logger.state_dict() if self.logger is not None else None,
         }
         rf.save_checkpoint(self.folder, state)
@@ -323,11 +314,11 @@ class Runner:
         torch.set_rng_state(rng["torch"])
         if rng.get("cuda") is not None and torch.cuda.is_available():
             torch.cuda.set_rng_state_all(rng["cuda"])
-        self.c = state["counters"]
+        self.c = checkpoint_counters(self.folder, state)
         self._logger_state = state.get("logger")
-        self._wall_base = float(self.c["wall_s"])
+        self._wall_base = float(self.c.wall_s)
         self._session_t0 = time.monotonic()
-        self.metrics.truncate(self.c["metrics_rows"])
+        self.metrics.truncate(self.c.metrics_rows)
 
     # ----------------------------------------------------------------------------- loop
     def run(self, resume: bool = False) -> dict[str, Any] | None:
@@ -357,10 +348,12 @@ class Runner:
                 try:
                     state = rf.load_checkpoint(self.folder)
                 except OSError as e:
-                    raise _unreadable(self.folder / rf.CHECKPOINT, e) from None
+                    raise rf.unreadable(self.folder / rf.CHECKPOINT, e) from None
                 except (RuntimeError, EOFError, pickle.UnpicklingError) as e:
                     # a cut or corrupted file (torch reports a broken zip as RuntimeError)
-                    raise _damaged(self.folder / rf.CHECKPOINT, _why(e)) from None
+                    raise rf.damaged(self.folder / rf.CHECKPOINT, rf.short_reason(e)) from None
+                if state is not None:
+                    checkpoint_counters(self.folder, state)  # a damaged one: before any write
             self._start_info(started)
             spec_yaml = rf.spec_to_yaml(self.spec).encode()
             rf.atomic_write_bytes(self.folder / "spec.yaml", spec_yaml)
@@ -401,31 +394,31 @@ class Runner:
     def _loop(self) -> bool:
         spec, c = self.spec, self.c
         tr = spec.train
-        while c["warmup_steps"] < tr.warmup_steps:
+        while c.warmup_steps < tr.warmup_steps:
             if self._stop:
                 self._save()
                 return False
             steps = self._episode("train", store=True).atomic_steps
-            c["warmup_steps"] += steps
-            if c["warmup_steps"] >= tr.warmup_steps:
+            c.warmup_steps += steps
+            if c.warmup_steps >= tr.warmup_steps:
                 self._save()  # warm-up can be long: never redo it
-        while c["epoch"] < tr.epochs:
-            n = c["epoch"] + 1
-            if c["epoch"] % spec.logging.segment_epochs == 0:
-                self._segment(c["epoch"])
-            while c["epoch_expl_steps"] < tr.expl_steps_per_epoch:
+        while c.epoch < tr.epochs:
+            n = c.epoch + 1
+            if c.epoch % spec.logging.segment_epochs == 0:
+                self._segment(c.epoch)
+            while c.epoch_expl_steps < tr.expl_steps_per_epoch:
                 if self._stop:
                     self._save()
                     return False
-                c["epoch_expl_steps"] += self._episode("train", store=True).atomic_steps
+                c.epoch_expl_steps += self._episode("train", store=True).atomic_steps
             if not self._train():
                 self._save()
                 return False
             last = n == tr.epochs
             if n % spec.eval.every == 0 or last:
                 self._evaluate(final=last, epoch=n)
-            c["epoch"] = n
-            c["epoch_expl_steps"] = c["epoch_train_steps"] = 0
+            c.epoch = n
+            c.epoch_expl_steps = c.epoch_train_steps = 0
             if n % tr.checkpoint_every == 0 or last:
                 self._save()
             else:
@@ -435,7 +428,7 @@ class Runner:
                 return False
         if not (self.folder / "final.json").is_file():
             # resumed with train.epochs at or below the epochs already done
-            self._evaluate(final=True, epoch=c["epoch"])
+            self._evaluate(final=True, epoch=c.epoch)
             self._save()
         self._report("done")
         return True
@@ -443,30 +436,30 @@ class Runner:
     def _train(self) -> bool:
         """The epoch's gradient steps; False when a stop request interrupted them."""
         spec, c = self.spec, self.c
-        acc = c["since_eval"]
+        acc = c.since_eval
         bs = spec.agent.batch_size
-        while c["epoch_train_steps"] < spec.train.train_steps_per_epoch:
+        while c.epoch_train_steps < spec.train.train_steps_per_epoch:
             if self._stop:
                 return False
             if self.buffer.size == 0:
-                c["epoch_train_steps"] = spec.train.train_steps_per_epoch
+                c.epoch_train_steps = spec.train.train_steps_per_epoch
                 break
             t0 = time.perf_counter()
             batch = self.buffer.sample(bs, self.rng, self.device)
-            out = self.agent.update(batch, c["epoch"])
+            out = self.agent.update(batch, c.epoch)
             dt = time.perf_counter() - t0
-            acc["train_s"] += dt
-            acc["updates"] += 1
+            acc.train_s += dt
+            acc.updates += 1
             self._t_update = 0.95 * self._t_update + 0.05 * dt
             for k, v in out.items():
                 v = float(v)
-                if k.startswith("alpha"):
-                    acc["alphas"][k] = v
+                if k in TEMPERATURES:
+                    acc.alphas[k] = v
                 else:
-                    acc["loss_sums"][k] = acc["loss_sums"].get(k, 0.0) + v
-            c["epoch_train_steps"] += 1
-            c["grad_steps"] += 1
-            if c["epoch_train_steps"] % 10 == 0:
+                    acc.loss_sums[k] = acc.loss_sums.get(k, 0.0) + v
+            c.epoch_train_steps += 1
+            c.grad_steps += 1
+            if c.epoch_train_steps % 10 == 0:
                 self._report("train")
         return True
 
@@ -478,7 +471,7 @@ class Runner:
         if seed is None:
             seed = int(self.rng.integers(2**31 - 1))
         train = mode == "train"
-        episode_no = c["train_episodes"] if train else c["eval_episodes"]
+        episode_no = c.train_episodes if train else c.eval_episodes
         every = self.spec.logging.train_episodes_every
         log = self.logger is not None and (not train or (every > 0 and episode_no % every == 0))
         dt_sim = 1.0 / self.spec.task.control_freq
@@ -490,9 +483,9 @@ class Runner:
             next_obs, r, done, info = env.step(int(a), x)
             steps = int(info["atomic_steps"])
             res.atomic_steps += steps
-            c["sim_steps"] += steps
+            c.sim_steps += steps
             if train:
-                c["atomic_steps"] += steps
+                c.atomic_steps += steps
             if log:
                 self.logger.log_call(
                     episode=episode_no,
@@ -501,18 +494,15 @@ class Runner:
                     info=info,
                     params=[float(v) for v in np.asarray(x).ravel()],
                     reward=float(r),
-                    sim_time=c["sim_steps"] * dt_sim,
+                    sim_time=c.sim_steps * dt_sim,
                 )
             if info.get("discard"):
                 break  # overran the budget: outside the episode, not a transition
             if store:
-                # The step budget running out is a time limit, not a terminal state: the
-                # target bootstraps through it. Only an end before the budget is terminal.
-                terminal = bool(done) and int(info["steps_used"]) < env.horizon
-                self.buffer.add(
-                    obs, res.calls, int(a), x, float(r), next_obs, res.calls + 1, terminal
-                )
-                c["transitions"] += 1
+                # Never terminal: the episode's end is its time limit, so the target
+                # bootstraps through the last call too (see the module docstring).
+                self.buffer.add(obs, res.calls, int(a), x, float(r), next_obs, res.calls + 1, False)
+                c.transitions += 1
             res.task_reward += float(info["task_reward_sum"])
             res.ret += float(r)
             res.success = res.success or bool(info["task_success_any"])
@@ -536,14 +526,17 @@ class Runner:
                     "return": res.ret,
                     "success": res.success,
                     "sketch": res.sketch,
-                    "epoch": c["epoch"],
+                    "epoch": c.epoch,
                 },
-                sim_time=c["sim_steps"] * dt_sim,
+                sim_time=c.sim_steps * dt_sim,
             )
-        c["train_episodes" if train else "eval_episodes"] += 1
+        if train:
+            c.train_episodes += 1
+        else:
+            c.eval_episodes += 1
         if not train:
             self._report("eval")
-        elif c["warmup_steps"] < self.spec.train.warmup_steps:
+        elif c.warmup_steps < self.spec.train.warmup_steps:
             self._report("warmup")
         else:
             self._report("explore")
@@ -562,30 +555,30 @@ class Runner:
             self._episode("eval", store=False, seed=int(s), deterministic=True)
             for s in self.eval_seeds[:n]
         ]
-        acc = c["since_eval"]
-        ups = acc["updates"] / acc["train_s"] if acc["train_s"] > 0 else 0.0
+        acc = c.since_eval
+        ups = acc.updates_per_s() or 0.0
         row = {
             "epoch": epoch,
-            "atomic_steps": c["atomic_steps"],
+            "atomic_steps": c.atomic_steps,
             "wall_s": round(self._wall(), 3),
             "success_rate": float(np.mean([r.success for r in results])),
             "reward_norm": float(np.mean([self._norm(r.task_reward) for r in results])),
             "return_mean": float(np.mean([r.ret for r in results])),
             "episodes": n,
-            "losses": {k: v / max(acc["updates"], 1) for k, v in acc["loss_sums"].items()},
-            "alpha_task": acc["alphas"].get("alpha_task"),
-            "alpha_param": acc["alphas"].get("alpha_param"),
+            "losses": {k: v / max(acc.updates, 1) for k, v in acc.loss_sums.items()},
+            "alpha_task": acc.alphas.get("alpha_task"),
+            "alpha_param": acc.alphas.get("alpha_param"),
             "updates_per_s": round(ups, 3),
-            "grad_steps": c["grad_steps"],
-            "transitions": c["transitions"],
+            "grad_steps": c.grad_steps,
+            "transitions": c.transitions,
         }
         self.metrics.append(row)
-        c["metrics_rows"] += 1
-        c["last_success"] = row["success_rate"]
-        c["last_updates_per_s"] = row["updates_per_s"] or None
-        c["since_eval"] = {"loss_sums": {}, "updates": 0, "train_s": 0.0, "alphas": {}}
+        c.metrics_rows += 1
+        c.last_success = row["success_rate"]
+        c.last_updates_per_s = row["updates_per_s"] or None
+        c.since_eval = SinceEval()
         if self.logger is not None:
-            self.logger.log_metrics(row, c["sim_steps"] / spec.task.control_freq)
+            self.logger.log_metrics(row, c.sim_steps / spec.task.control_freq)
         if final:
             rf.atomic_write_json(
                 self.folder / "final.json",
@@ -593,7 +586,7 @@ class Runner:
                     "success_rate": row["success_rate"],
                     "reward_norm": row["reward_norm"],
                     "episodes": n,
-                    "atomic_steps": c["atomic_steps"],
+                    "atomic_steps": c.atomic_steps,
                     "sketches": [r.sketch for r in results],
                     "successes": [r.success for r in results],
                     "epoch": epoch,
@@ -606,11 +599,11 @@ class Runner:
     def _remaining_s(self) -> float:
         spec, c = self.spec, self.c
         tr = spec.train
-        left_epochs = tr.epochs - c["epoch"]
-        steps = max(tr.warmup_steps - c["warmup_steps"], 0)
-        steps += max(left_epochs * tr.expl_steps_per_epoch - c["epoch_expl_steps"], 0)
-        updates = max(left_epochs * tr.train_steps_per_epoch - c["epoch_train_steps"], 0)
-        done_ep = c["epoch"]
+        left_epochs = tr.epochs - c.epoch
+        steps = max(tr.warmup_steps - c.warmup_steps, 0)
+        steps += max(left_epochs * tr.expl_steps_per_epoch - c.epoch_expl_steps, 0)
+        updates = max(left_epochs * tr.train_steps_per_epoch - c.epoch_train_steps, 0)
+        done_ep = c.epoch
         evals = sum(1 for n in range(done_ep + 1, tr.epochs + 1) if n % spec.eval.every == 0) + (
             0 if tr.epochs % spec.eval.every == 0 else 1
         )
@@ -625,18 +618,16 @@ class Runner:
         if self.progress is None:
             return
         c = self.c
-        acc = c["since_eval"]
+        acc = c.since_eval
         self.progress(
             {
                 "phase": phase,
-                "atomic_steps": c["atomic_steps"],
+                "atomic_steps": c.atomic_steps,
                 "total_steps": self.total_steps(),
-                "epoch": c["epoch"],
+                "epoch": c.epoch,
                 "epochs": self.spec.train.epochs,
-                "last_success": c["last_success"],
-                "updates_per_s": acc["updates"] / acc["train_s"]
-                if acc["train_s"]
-                else c.get("last_updates_per_s"),
+                "last_success": c.last_success,
+                "updates_per_s": acc.updates_per_s() or c.last_updates_per_s,
                 "eta_s": self._remaining_s(),
             }
         )

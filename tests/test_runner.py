@@ -11,7 +11,8 @@ import yaml
 from toy_pamdp import ToyPAMDP
 
 from maple_cli import run_folder as rf
-from maple_cli.runner import Runner
+from maple_cli.logging.readers import read_episodes
+from maple_cli.runner import Counters, RunFolderError, Runner
 from maple_cli.spec.schema import ExperimentSpec
 
 VOLATILE = ("wall_s", "updates_per_s")
@@ -113,15 +114,52 @@ def test_run_folder_holds_everything(tmp_path: Path) -> None:
     ckpt = rf.load_checkpoint(tmp_path)
     assert ckpt["counters"]["epoch"] == 6 and ckpt["buffer"]["size"] > 0
     assert set(ckpt["rng"]) >= {"numpy", "python", "torch", "runner"}
-    if (tmp_path / "episodes").exists():
-        assert sorted(p.name for p in (tmp_path / "episodes").glob("*.mcap"))[0] == (
-            "segment_00000.mcap"
-        )
+    # the episode logs hold what the run did: the final evaluation's episodes, as final.json
+    logged = read_episodes(tmp_path, modes=("eval",))
+    assert not logged.warnings
+    last = [e for e in logged.episodes if e["epoch"] == 5]  # evaluated before epoch 6 counted
+    assert [e["sketch"] for e in last] == final["sketches"]
+    assert [e["success"] for e in last] == final["successes"]
+    assert sum(e["mode"] == "eval" for e in logged.episodes) == 5 + 5 + 8
 
     assert seen and {"atomic_steps", "epoch", "last_success", "updates_per_s", "eta_s"} <= set(
         seen[-1]
     )
     assert [p["atomic_steps"] for p in seen] == sorted(p["atomic_steps"] for p in seen)
+
+
+class RecordingRunner(Runner):
+    """A runner that keeps every output of the agent's update, in order."""
+
+    def _build(self) -> None:
+        super()._build()
+        self.updates: list[dict[str, float]] = []
+        update = self.agent.update
+
+        def recorded(batch, epoch):
+            out = update(batch, epoch)
+            self.updates.append(out)
+            return out
+
+        self.agent.update = recorded
+
+
+def test_metrics_rows_average_the_losses_and_keep_the_last_temperatures(tmp_path: Path) -> None:
+    """Each row: every loss (the temperatures' own losses too) averaged over the updates
+    since the previous row; the temperatures are the last update's values."""
+    spec = toy_spec(train={"epochs": 4}, logging={"mcap": False})
+    runner = RecordingRunner(spec, tmp_path, env=ToyPAMDP())
+    runner.run()
+    rows = rf.MetricsFile(tmp_path / "metrics.jsonl").rows()
+    per_row = 2 * spec.train.train_steps_per_epoch  # eval.every = 2
+    assert len(rows) == 2 and len(runner.updates) == 2 * per_row
+    for i, row in enumerate(rows):
+        ups = runner.updates[i * per_row : (i + 1) * per_row]
+        assert set(row["losses"]) == set(ups[0]) - {"alpha_task", "alpha_param"}
+        for key in ("q1_loss", "q2_loss", "policy_loss", "alpha_task_loss", "alpha_param_loss"):
+            assert row["losses"][key] == pytest.approx(np.mean([u[key] for u in ups])), key
+        assert row["alpha_task"] == ups[-1]["alpha_task"]
+        assert row["alpha_param"] == ups[-1]["alpha_param"]
 
 
 def test_same_seed_same_metrics_other_seed_differs(tmp_path: Path) -> None:
@@ -134,6 +172,18 @@ def test_same_seed_same_metrics_other_seed_differs(tmp_path: Path) -> None:
     assert stable(runs[0]) != stable(runs[2])
 
 
+def stop_run(spec: ExperimentSpec, folder: Path, when) -> None:
+    """Run the toy until `when(progress)` holds, then stop it at the next safe point."""
+    holder: dict[str, Runner] = {}
+
+    def check(p: dict) -> None:
+        if when(p):
+            holder["r"].request_stop()
+
+    holder["r"] = Runner(spec, folder, env=ToyPAMDP(), progress=check)
+    assert holder["r"].run() is None
+
+
 @pytest.mark.parametrize("stop_at", [100, 250])
 def test_stop_then_resume_equals_uninterrupted(tmp_path: Path, stop_at: int) -> None:
     """A stop at a safe point (warm-up, exploration or training) plus --resume reproduces
@@ -142,14 +192,7 @@ def test_stop_then_resume_equals_uninterrupted(tmp_path: Path, stop_at: int) -> 
     Runner(spec, tmp_path / "full", env=ToyPAMDP()).run()
     full = rf.MetricsFile(tmp_path / "full" / "metrics.jsonl").rows()
 
-    holder: dict[str, Runner] = {}
-
-    def stop_when(p: dict) -> None:
-        if p["atomic_steps"] >= stop_at:
-            holder["r"].request_stop()
-
-    holder["r"] = Runner(spec, tmp_path / "cut", env=ToyPAMDP(), progress=stop_when)
-    assert holder["r"].run() is None
+    stop_run(spec, tmp_path / "cut", lambda p: p["atomic_steps"] >= stop_at)
     info = json.loads((tmp_path / "cut" / "run.json").read_text())
     assert info["status"] == "stopped" and info["epoch"] < 6
 
@@ -159,8 +202,17 @@ def test_stop_then_resume_equals_uninterrupted(tmp_path: Path, stop_at: int) -> 
     assert json.loads((tmp_path / "cut" / "run.json").read_text())["status"] == "done"
 
 
-class CountingToy(ToyPAMDP):
-    """The toy that counts the calls it discarded."""
+class RepeatToy(ToyPAMDP):
+    """The toy whose episode ends on the step budget only, as the real tasks' do: `hit`
+    can be called twice (3 + 3 steps), so the best return is 2."""
+
+    def step(self, index: int, params: np.ndarray):  # type: ignore[override]
+        obs, r, _, info = super().step(index, params)
+        return obs, r, bool(info["discard"] or info["steps_used"] >= self.horizon), info
+
+
+class CountingToy(RepeatToy):
+    """The budget-only toy that counts the calls it discarded."""
 
     def __init__(self) -> None:
         super().__init__()
@@ -180,21 +232,13 @@ def test_discarded_calls_are_not_stored_and_rewards_are_normalised(tmp_path: Pat
     results = [runner._episode("train", store=True) for _ in range(40)]
     assert env.discards > 0  # the untrained policy overruns the budget sometimes
     assert runner.buffer.size == env.calls - env.discards == sum(r.calls for r in results)
-    # an episode that ended on `hit` before the budget is terminal, a budget end is not
-    done = runner.buffer.done[: runner.buffer.size]
-    hits = runner.buffer.action[: runner.buffer.size] == 1
-    assert set(done[~hits]) == {0.0} and done[hits].all()
+    # An episode ends only when its budget is spent: a time limit, so even the call that
+    # spent it is stored non-terminal and its target bootstraps from next_obs.
+    n = runner.buffer.size
+    spent = runner.buffer.next_obs[:n, 2] == 1.0  # the toy shows steps_used / horizon
+    assert spent.sum() > 0 and not runner.buffer.done[:n].any()
     assert runner._norm(6.0) == pytest.approx(100.0)
     assert max(r.task_reward for r in results) <= 1.0
-
-
-class RepeatToy(ToyPAMDP):
-    """The toy whose episode ends on the step budget only, as the real tasks' do: `hit`
-    can be called twice (3 + 3 steps), so the best return is 2."""
-
-    def step(self, index: int, params: np.ndarray):  # type: ignore[override]
-        obs, r, _, info = super().step(index, params)
-        return obs, r, bool(info["discard"] or info["steps_used"] >= self.horizon), info
 
 
 def test_runner_learns_the_toy_task(tmp_path: Path) -> None:
@@ -252,7 +296,12 @@ def lift_run(sim, baseline: str, folder: Path) -> tuple[dict, list[dict], Experi
 def check_lift_run(final: dict, rows: list[dict], spec: ExperimentSpec, folder: Path) -> None:
     (row,) = rows
     assert row["epoch"] == 1 and row["grad_steps"] == 5 and row["atomic_steps"] >= 120
-    assert row["losses"]["q1_loss"] >= 0 and 0 <= row["reward_norm"] <= 100
+    losses = row["losses"]
+    assert {"q1_loss", "q2_loss", "policy_loss", "alpha_task_loss", "alpha_param_loss"} <= set(
+        losses
+    )
+    assert all(np.isfinite(v) for v in losses.values()) and 0 <= row["reward_norm"] <= 100
+    assert losses["q1_loss"] != losses["q2_loss"]  # twin critics, initialised apart
     library = set(spec.library.names)
     assert {n for s in final["sketches"] for n in s} <= library
     if spec.baseline == "atomic":
@@ -281,15 +330,42 @@ def test_lift_maple_same_seed_same_metrics(lift_sim, tmp_path: Path) -> None:
 
 def test_resume_with_fewer_epochs_finishes_with_a_final_evaluation(tmp_path: Path) -> None:
     spec = toy_spec(logging={"mcap": False})
-    holder: dict[str, Runner] = {}
-
-    def stop_late(p: dict) -> None:
-        if p["epoch"] >= 3:
-            holder["r"].request_stop()
-
-    holder["r"] = Runner(spec, tmp_path, env=ToyPAMDP(), progress=stop_late)
-    assert holder["r"].run() is None
+    stop_run(spec, tmp_path, lambda p: p["epoch"] >= 3)
     shorter = spec.model_copy(update={"train": spec.train.model_copy(update={"epochs": 2})})
     final = Runner(shorter, tmp_path, env=ToyPAMDP()).run(resume=True)
     assert final is not None and final["episodes"] == 8 and final["epoch"] == 3
     assert json.loads((tmp_path / "run.json").read_text())["status"] == "done"
+
+
+def test_checkpoint_counters_resume_and_other_formats_are_refused(tmp_path: Path) -> None:
+    """Counters go into the checkpoint as a plain dict (format 1, as before the dataclass);
+    a checkpoint of another format or with counters this runner lacks is a named error
+    that writes nothing."""
+    old = {  # the dict a format-1 checkpoint holds before its first evaluation
+        "atomic_steps": 120, "warmup_steps": 60, "epoch": 1, "epoch_expl_steps": 0,
+        "epoch_train_steps": 0, "grad_steps": 30, "transitions": 40, "train_episodes": 20,
+        "eval_episodes": 0, "sim_steps": 120, "wall_s": 1.5, "metrics_rows": 0,
+        "last_success": None,
+        "since_eval": {"loss_sums": {"q1_loss": 3.0}, "updates": 30, "train_s": 0.2,
+                       "alphas": {"alpha_task": 0.1}},
+    }  # fmt: skip
+    c = Counters.from_state_dict(old)
+    assert c.epoch == 1 and c.since_eval.updates == 30 and c.since_eval.alphas["alpha_task"] == 0.1
+    assert c.last_updates_per_s is None
+    assert Counters.from_state_dict(c.state_dict()) == c
+
+    spec = toy_spec(logging={"mcap": False})
+    stop_run(spec, tmp_path, lambda p: p["epoch"] >= 1)
+    good = rf.load_checkpoint(tmp_path)
+    assert isinstance(good["counters"], dict) and good["counters"]["epoch"] >= 1
+    for bad, message in [
+        ({**good, "format": 2}, "checkpoint format 2, this maple reads 1"),
+        ({**good, "counters": {**good["counters"], "episodes_seen": 3}}, "episodes_seen"),
+    ]:
+        rf.save_checkpoint(tmp_path, bad)
+        before = (tmp_path / "run.json").read_bytes()
+        with pytest.raises(RunFolderError, match=rf"latest\.pt: damaged \(.*{message}"):
+            Runner(spec, tmp_path, env=ToyPAMDP()).run(resume=True)
+        assert (tmp_path / "run.json").read_bytes() == before
+    rf.save_checkpoint(tmp_path, good)
+    assert Runner(spec, tmp_path, env=ToyPAMDP()).run(resume=True) is not None

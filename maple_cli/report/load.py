@@ -13,9 +13,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from maple_cli import run_folder as rf
 from maple_cli.logging.readers import is_closed, read_episodes, segment_paths
 from maple_cli.logging.salvage import salvage
-from maple_cli.process import pid_alive
 
 
 @dataclass
@@ -26,7 +26,8 @@ class Run:
     metrics: list[dict[str, Any]] = field(default_factory=list)
     final: dict[str, Any] | None = None
     state: str = "done"
-    """done | running | killed | failed | unknown."""
+    """done | running | killed | stopped | failed | unknown: run_folder.folder_state's
+    rule, with a run.json that cannot be read counted as unknown."""
     issues: list[str] = field(default_factory=list)
     segments: list[Path] = field(default_factory=list)
 
@@ -48,7 +49,7 @@ class Run:
 
     @property
     def label(self) -> str:
-        return f"{self.name}/{self.baseline}/seed_{self.seed}"
+        return rf.run_key(self.name, self.baseline, self.seed)
 
     def solved_eval_sketches(self) -> tuple[list[list[str]], str]:
         """Sketches of the solved episodes of the final evaluation, and where they came
@@ -112,11 +113,11 @@ def _read_jsonl(path: Path) -> tuple[list[dict], list[str]]:
 
 def _fill_from_path(info: dict, path: Path, root: Path) -> None:
     """runs/<name>/<baseline>/seed_<n>/: what the path says, where run.json does not."""
-    parts = path.relative_to(root).parts
-    if len(parts) >= 3 and parts[-1].startswith("seed_"):
-        info.setdefault("name", parts[-3])
-        info.setdefault("baseline", parts[-2])
-        seed = parts[-1][5:]
+    parsed = rf.parse_run_key(path.relative_to(root).parts)
+    if parsed is not None:
+        name, baseline, seed = parsed
+        info.setdefault("name", name)
+        info.setdefault("baseline", baseline)
         info.setdefault("seed", int(seed) if seed.isdigit() else seed)
     info.setdefault("name", path.name)
     info.setdefault("baseline", "?")
@@ -134,12 +135,10 @@ def _usable_metrics(row: dict) -> bool:
 
 def load_run(path: Path, root: Path, deep: bool = False) -> Run:
     """One run folder; `deep` salvages every segment to find damage inside closed files."""
-    info, err = _read_json(path / "run.json")
-    if err is None and not isinstance(info, dict):
-        err = "run.json is not a JSON object"
-    run = Run(path, info if isinstance(info, dict) else {})
-    if err:
-        run.issues.append(err)
+    st = rf.folder_state(path)
+    run = Run(path, dict(st.info) if st.info is not None else {}, state=st.state)
+    if st.state in ("unreadable", "absent", "partial"):
+        run.issues.append(f"run.json unreadable ({st.why or 'missing'})")
         run.state = "unknown"
     _fill_from_path(run.info, path, root)
     for key in ("name", "task", "baseline"):
@@ -165,24 +164,25 @@ def load_run(path: Path, root: Path, deep: bool = False) -> Run:
 
     status = run.info.get("status")
     progress = f"epoch {run.info.get('epoch', '?')}/{run.info.get('total_epochs', '?')}"
-    if status == "failed":
-        run.state = "failed"
+    pid = run.info.get("pid")
+    if run.state == "failed":
         run.issues.append(f"failed: {run.info.get('error') or 'no error recorded'}")
-    elif status == "running":
-        if pid_alive(run.info.get("pid")):
-            run.state = "running"
-            run.issues.append(f"still running ({progress}, pid {run.info.get('pid')})")
-        else:
-            run.state = "killed"
-            run.issues.append(
-                f"killed: run.json says running but pid {run.info.get('pid')} is gone "
-                f"({progress}, last update {run.info.get('updated', '?')}); "
-                "continue it with `maple run ... --resume`"
-            )
-    elif status == "done" and run.final is None:
+    elif run.state == "running":
+        run.issues.append(f"still running ({progress}, pid {pid})")
+    elif run.state == "killed":
+        run.issues.append(
+            f"killed: run.json says running but pid {pid} is gone ({progress}, last update "
+            f"{run.info.get('updated', '?')}); continue it with `maple run ... --resume`"
+        )
+    elif run.state == "stopped":
+        run.issues.append(
+            f"stopped at a checkpoint ({progress}); continue it with `maple run ... --resume`"
+        )
+    elif run.state == "done" and run.final is None:
         run.issues.append(f"done but {err or 'final.json unusable'}")
-    elif status not in ("done", None):
-        run.issues.append(f"unknown status '{status}' in run.json")
+    elif st.info is not None and run.state == "unknown":
+        what = "no status" if status is None else f"unknown status '{status}'"
+        run.issues.append(f"{what} in run.json")
 
     run.segments = segment_paths(path)
     for i, seg in enumerate(run.segments):

@@ -21,9 +21,10 @@ from rich.progress_bar import ProgressBar
 from rich.table import Table
 from rich.text import Text
 
+from maple_cli.run_folder import read_info
 from maple_cli.sweep.backends import BackendError, LocalBackend, RayBackend
 from maple_cli.sweep.grid import Grid, RunItem
-from maple_cli.sweep.job import RUN_COMMAND, Job, make_job, read_run_json, run_status
+from maple_cli.sweep.job import RUN_COMMAND, Job, make_job, run_status
 from maple_cli.sweep.manifest import Manifest, log_path, now
 
 
@@ -146,7 +147,7 @@ class View:
         self.t0 = time.time()
 
     def _fraction(self, key: str) -> float:
-        doc = read_run_json(self.runs_dir / self.manifest.entry(key)["run_dir"]) or {}
+        doc = read_info(self.runs_dir / self.manifest.entry(key)["run_dir"]) or {}
         epoch, total = doc.get("epoch"), doc.get("total_epochs")
         if isinstance(epoch, int | float) and isinstance(total, int | float) and total > 0:
             return min(max(epoch / total, 0.0), 0.99)
@@ -192,7 +193,7 @@ class View:
         rows = Table.grid(padding=(0, 2))
         for e in self.manifest.doc["grid"]:
             if e["key"] in self.launched and e["state"] == "running":
-                doc = read_run_json(self.runs_dir / e["run_dir"]) or {}
+                doc = read_info(self.runs_dir / e["run_dir"]) or {}
                 epoch = f"epoch {doc.get('epoch', '?')}/{doc.get('total_epochs', '?')}"
                 t = self.manifest.t_start.get(e["key"])
                 rows.add_row(Text(e["key"], "cyan"), epoch, _fmt_s(time.time() - t) if t else "")
@@ -243,7 +244,7 @@ def _start_backend(opts: Options, todo: list[Step]) -> LocalBackend | RayBackend
 def _initial_state(manifest: Manifest, step: Step, runs_dir: Path) -> None:
     key = step.item.key
     if step.action == "skip":
-        doc = read_run_json(runs_dir / step.item.run_dir) or {}
+        doc = read_info(runs_dir / step.item.run_dir) or {}
         finished = manifest.entry(key).get("finished") or doc.get("updated")
         manifest.set(key, state="done", error=None, finished=finished)
     elif step.action == "block":

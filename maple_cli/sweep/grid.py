@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from maple_cli.run_folder import run_key
 from maple_cli.spec.loader import SpecError, find_sidecar, load_spec, read_sidecar
 
 NOT_TASKS = {"defaults.yaml", "baselines.yaml", "budgets.yaml"}
@@ -40,7 +41,7 @@ class RunItem:
 
     @property
     def key(self) -> str:
-        return f"{self.name}/{self.baseline}/seed_{self.seed}"
+        return run_key(self.name, self.baseline, self.seed)
 
     @property
     def run_dir(self) -> str:

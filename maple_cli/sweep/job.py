@@ -8,7 +8,6 @@ backends ship the same thing.
 from __future__ import annotations
 
 import ctypes
-import json
 import os
 import signal
 import socket
@@ -20,7 +19,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from maple_cli.process import pid_alive
+from maple_cli import run_folder as rf
 from maple_cli.sweep.grid import RunItem
 
 RUN_COMMAND = ("-m", "maple_cli", "run")
@@ -60,27 +59,16 @@ def make_job(
     return Job(item.key, argv, str(runs_dir.resolve() / item.run_dir), str(log.resolve()), threads)
 
 
-def read_run_json(run_dir: Path) -> dict[str, Any] | None:
-    try:
-        doc = json.loads((run_dir / "run.json").read_text())
-    except (OSError, ValueError):
-        return None
-    return doc if isinstance(doc, dict) else None
-
-
 def run_status(run_dir: Path) -> tuple[str, dict[str, Any] | None]:
-    """absent | done | failed | running (its process alive) | killed (status running, pid
-    dead) | stopped (stopped at a checkpoint); files without run.json count as killed."""
-    doc = read_run_json(run_dir)
-    if doc is None:
-        partial = run_dir.is_dir() and any(run_dir.iterdir())
-        return ("killed" if partial else "absent"), None
-    status = doc.get("status")
-    if status == "running":
-        return ("running" if pid_alive(doc.get("pid")) else "killed"), doc
-    if status in ("done", "failed"):
-        return status, doc
-    return "stopped", doc  # "stopped" (Ctrl-C, checkpoint written) or unknown: resumable
+    """The sweep's reading of `run_folder.folder_state`: absent | done | failed | running
+    (its process alive) | killed (status running, pid dead; also a folder without a
+    readable run.json: the run died while starting) | stopped (stopped at a checkpoint, or
+    a status this version does not know: resumable)."""
+    st = rf.folder_state(run_dir)
+    state = {"partial": "killed", "unreadable": "killed", "unknown": "stopped"}.get(
+        st.state, st.state
+    )
+    return state, st.info
 
 
 try:

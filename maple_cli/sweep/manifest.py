@@ -33,7 +33,7 @@ def write_json_atomic(path: Path, data: Any) -> None:
 
 def log_path(runs_dir: Path, item: RunItem) -> Path:
     """Per-run stdout+stderr of the `maple run` process, kept outside its run folder."""
-    return runs_dir / "logs" / item.name / item.baseline / f"seed_{item.seed}.log"
+    return runs_dir / "logs" / f"{item.key}.log"
 
 
 class Manifest:
