@@ -13,7 +13,7 @@ from typing import Annotated, Literal
 
 from pydantic import Field, model_validator
 
-from maple_cli.spec.schema import Strict, Vec3
+from maple_cli.spec.schema import MAX_ANGLE, Steps, Strict, Tolerance, Vec3
 
 Gripper = Literal["open", "closed", "hold"]
 
@@ -54,9 +54,11 @@ class MoveTo(Strict):
     gripper: Gripper = "hold"
     path: Literal["direct", "lift_hover"] = "direct"
     """lift_hover: up to workspace.lift_height, across at that height, then down."""
-    tol: float = Field(0.02, gt=0)
-    yaw_tol: float = Field(0.20, gt=0)
-    steps: int | None = Field(None, gt=0)
+    tol: Tolerance = 0.02
+    """Distance (metres) within which the target counts as reached."""
+    yaw_tol: float = Field(0.20, gt=0, le=MAX_ANGLE)
+    """Yaw error (rad) within which the target yaw counts as reached."""
+    steps: Steps | None = None
     """Run exactly this many steps toward the target instead of until within `tol`."""
 
 
@@ -65,7 +67,7 @@ class GripperPhase(Strict):
 
     op: Literal["gripper"]
     gripper: Literal["open", "closed"]
-    steps: int = Field(gt=0)
+    steps: Steps
 
 
 class AtomicPhase(Strict):
@@ -84,7 +86,7 @@ class PrimitiveSpec(Strict):
     name: str
     description: str = ""
     params: list[Param] = Field(default_factory=list)
-    step_cap: int = Field(gt=0)
+    step_cap: Steps
     """The most atomic steps one call may take (reference: reach 15, grasp 20, push 20)."""
     affordance: str | None = None
     """Affordance group whose keypoints score this primitive's calls; none scores 1. The

@@ -3,6 +3,22 @@
 Defaults are the paper's values (maple_paper.tex, hyperparameter table) or the original
 code's (shared/reference/maple_reference_notes.md); the field docstrings say which.
 Every model forbids unknown keys so that a typo is an error, not a silently ignored setting.
+
+Every number must be finite (`.nan`, `.inf` and floats that overflow, such as 1.0e+400, are
+errors) and inside a range that can run:
+
+- lengths, positions, offsets, thresholds and tolerances: at most `MAX_METRES` (10 m) in
+  magnitude; angles (yaw_range, yaw_tol): within +-2 pi;
+- an episode (task.horizon), a primitive's step cap and a phase's steps: at most
+  `MAX_HORIZON` (100,000) atomic steps; task.control_freq: at most `MAX_CONTROL_FREQ`
+  (500 Hz: robosuite's 2 ms physics step);
+- epochs and step counts: at most `MAX_COUNT` (10^9); episodes: at most 10^6;
+- agent.buffer_size: at most `MAX_BUFFER` (10^7 calls); learning rates: at most 1;
+- agent.hidden_sizes: 1 to `MAX_LAYERS` (32) layers of 1 to `MAX_WIDTH` (65,536) units,
+  and the networks' estimated memory (`network_bytes`: weights, gradients, Adam's moments,
+  the target critics and one batch of activations, 4 bytes each) at most
+  `MAX_NETWORK_BYTES` (8 GiB), checked before anything is allocated;
+- task.observations: at least one key.
 """
 
 from __future__ import annotations
@@ -11,18 +27,54 @@ import math
 import re
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
-Vec3 = tuple[float, float, float]
+MAX_METRES = 10.0
+"""Largest magnitude of a length, position, offset, threshold or tolerance (metres)."""
+MAX_ANGLE = 2 * math.pi
+"""Largest magnitude of an angle (rad)."""
+MAX_HORIZON = 100_000
+"""Most atomic steps of an episode, of a primitive call and of a phase."""
+MAX_CONTROL_FREQ = 500
+"""Highest control frequency (Hz): robosuite steps physics every 2 ms, so a control step
+shorter than that would not advance the simulation."""
+MAX_COUNT = 10**9
+"""Most epochs, steps or calls any counter may name."""
+MAX_EPISODES = 10**6
+"""Most episodes of one evaluation."""
+MAX_BUFFER = 10**7
+"""Largest replay buffer (primitive calls; ~4.5 GB at obs 50, d 8)."""
+MAX_LAYERS = 32
+"""Most hidden layers of a network."""
+MAX_WIDTH = 65_536
+"""Widest hidden layer."""
+MAX_NETWORK_BYTES = 8 * 2**30
+"""Largest estimated memory of the agent's networks (see `network_bytes`)."""
+MAX_FACTOR = 1e6
+"""Largest reward scale, penalty scale or score sharpness."""
 
-
-PositiveInt = Annotated[int, Field(gt=0)]
+Metres = Annotated[float, Field(ge=-MAX_METRES, le=MAX_METRES)]
+Angle = Annotated[float, Field(ge=-MAX_ANGLE, le=MAX_ANGLE)]
+Vec3 = tuple[Metres, Metres, Metres]
+Count = Annotated[int, Field(ge=0, le=MAX_COUNT)]
+PositiveCount = Annotated[int, Field(ge=1, le=MAX_COUNT)]
+Episodes = Annotated[int, Field(ge=1, le=MAX_EPISODES)]
+Steps = Annotated[int, Field(gt=0, le=MAX_HORIZON)]
+PositiveInt = Annotated[int, Field(gt=0, le=MAX_WIDTH)]
+Tolerance = Annotated[float, Field(gt=0, le=MAX_METRES)]
 
 
 class Strict(BaseModel):
     """Base model: unknown keys are errors; assignment re-validates."""
 
-    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, allow_inf_nan=False)
 
 
 class Box(Strict):
@@ -50,39 +102,63 @@ class TaskSpec(Strict):
     """Python module to import first, for a task of your own (e.g. my_lab.tasks): its
     robosuite environment class registers on import and needs a maple_points() method."""
     kwargs: dict[str, Any] = Field(default_factory=dict)
-    """Extra keyword arguments for the environment's constructor."""
+    """Extra keyword arguments for the environment's constructor (numbers in them must be
+    finite)."""
     robot: str = "Panda"
     """robosuite robot name (the reference: Panda)."""
     controller: Literal["position_yaw", "position"] = "position_yaw"
     """position_yaw: atomic action [dx, dy, dz, dyaw, grip]; position: [dx, dy, dz, grip]
     (Door, Wipe), orientation held at its initial value."""
-    control_freq: int = Field(10, gt=0)
+    control_freq: int = Field(10, gt=0, le=MAX_CONTROL_FREQ)
     """Control steps per simulated second (reference: 10 Hz)."""
     control_loop: Literal["fast", "robosuite"] = "fast"
     """fast: maple's lean substep loop (the same OSC_POSE and gripper torques as robosuite
     1.5.2, computed with direct MuJoCo calls; same physics); robosuite: robosuite's own
     per-substep controller stack, to compare against."""
-    horizon: int = Field(150, gt=0)
+    horizon: int = Field(150, gt=0, le=MAX_HORIZON)
     """Episode budget in atomic steps (paper: 150, Wipe 300)."""
-    reward_scale: float = Field(5.0, gt=0)
+    reward_scale: float = Field(5.0, gt=0, le=MAX_FACTOR)
     """robosuite reward_scale: maximum per-step task reward (paper: 5)."""
     reward_shaping: bool = True
     """robosuite's dense (shaped) task reward, as the paper; False: its sparse reward."""
-    initialization_noise: float = Field(0.02, ge=0)
+    initialization_noise: float = Field(0.02, ge=0, le=1)
     """Std of the Gaussian noise on the initial joint positions (robosuite default 0.02)."""
     gripper: bool = True
     """False for tasks whose gripper has no degree of freedom (Wipe): the atomic action then
     carries no grip entry."""
-    observations: list[str] = Field(
+    observations: list[Annotated[str, Field(min_length=1)]] = Field(
+        min_length=1,
         default_factory=lambda: [
             "robot0_eef_pos",
             "robot0_eef_quat",
             "robot0_gripper_qpos",
             "robot0_gripper_qvel",
             "object-state",
-        ]
+        ],
     )
-    """Observation keys concatenated, in order, into the policy's state vector."""
+    """Observation keys concatenated, in order, into the policy's state vector (at least
+    one)."""
+
+    @field_validator("kwargs")
+    @classmethod
+    def _finite_kwargs(cls, v: dict[str, Any]) -> dict[str, Any]:
+        bad = _non_finite(v)
+        if bad is not None:
+            raise ValueError(f"{bad}: numbers must be finite (no .nan or .inf)")
+        return v
+
+
+def _non_finite(value: Any, path: str = "") -> str | None:
+    """The dotted path of the first non-finite float inside value, else None."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return path or "(value)"
+    if isinstance(value, dict | list | tuple):
+        items = value.items() if isinstance(value, dict) else enumerate(value)
+        for k, v in items:
+            found = _non_finite(v, f"{path}.{k}" if path else str(k))
+            if found is not None:
+                return found
+    return None
 
 
 class WorkspaceSpec(Strict):
@@ -98,9 +174,9 @@ class WorkspaceSpec(Strict):
     """Named boxes that primitive parameters refer to (reference defaults, table-top)."""
     position_limits: Box = Box(low=(-0.30, -0.30, 0.75), high=(0.15, 0.30, 1.15))
     """The controller clips every absolute position goal to this box."""
-    lift_height: float = 0.95
+    lift_height: Metres = 0.95
     """Height of the lift-hover-lower path of table-top reaching (metres, world z)."""
-    yaw_range: tuple[float, float] = (-3.09, -0.05)
+    yaw_range: tuple[Angle, Angle] = (-3.09, -0.05)
     """Yaw parameter -1..1 maps linearly onto this range: the gripper angle c of
     Rx(pi)·Rz(c) (world yaw = -c), in rad; 0 -> ~-pi/2, the reset pose."""
 
@@ -146,7 +222,7 @@ class Keypoint(Strict):
     """A fixed world point, instead of an object."""
     offset: Vec3 = (0.0, 0.0, 0.0)
     """Added to the point, in world axes (metres)."""
-    fix: tuple[float | None, float | None, float | None] = (None, None, None)
+    fix: tuple[Metres | None, Metres | None, Metres | None] = (None, None, None)
     """Axes set to a constant after the offset (e.g. a peg's xy at z 0.95)."""
 
     @model_validator(mode="after")
@@ -175,18 +251,23 @@ class AffordanceGroup(Strict):
             vals = [v]
         else:
             raise ValueError("expected a number or a list of 3 numbers")
-        if any(not isinstance(x, int | float) or x < 0 for x in vals):
-            raise ValueError("thresholds must be numbers >= 0")
+        if any(
+            not isinstance(x, int | float)
+            or isinstance(x, bool)
+            or not (0 <= x <= MAX_METRES)  # also false for NaN
+            for x in vals
+        ):
+            raise ValueError(f"thresholds must be numbers from 0 to {MAX_METRES:g} (metres)")
         return v
 
 
 class AffordanceSpec(Strict):
     """The affordance term: reward -= scale * (1 - score), score from the call's start."""
 
-    scale: float = Field(15.0, ge=0)
+    scale: float = Field(15.0, ge=0, le=MAX_FACTOR)
     """Penalty factor in env reward units (reference aff_penalty_fac 15 = lambda 3 x
     reward_scale 5). 0 disables the term."""
-    sharpness: float = Field(10.0, gt=0)
+    sharpness: float = Field(10.0, gt=0, le=MAX_FACTOR)
     """Score = 1 - tanh(sharpness * L1 distance outside the threshold box) (reference: 10)."""
     groups: dict[str, AffordanceGroup] = Field(default_factory=dict)
     """Per affordance group (reach, grasp, push, ...); every group a library primitive names
@@ -196,11 +277,11 @@ class AffordanceSpec(Strict):
 class EntropySchedule(Strict):
     """High entropy targets for the first epochs (paper: 600k atomic steps = 200 epochs)."""
 
-    epochs: int = Field(200, ge=0)
+    epochs: Count = 200
     """Epochs (from 0) with the high targets; 0 turns the schedule off."""
-    task_factor: float = Field(0.97, ge=0)
+    task_factor: float = Field(0.97, ge=0, le=10)
     """Task-policy target = task_factor * log k while the schedule is on."""
-    param_target: float = 0.0
+    param_target: float = Field(0.0, ge=-1000, le=1000)
     """Parameter-policy target while the schedule is on."""
 
 
@@ -210,37 +291,42 @@ class AgentSpec(Strict):
     method: Literal["maple", "flat", "open_loop"] = "maple"
     """maple: parameters conditioned on the primitive; flat: primitive and parameters sampled
     independently; open_loop: the task policy sees only the call index within the episode."""
-    hidden_sizes: list[PositiveInt] = Field(default_factory=lambda: [256, 256], min_length=1)
-    """Hidden layer widths of every network (policies and critics)."""
-    lr: float = Field(3e-5, gt=0, allow_inf_nan=False)
+    hidden_sizes: list[PositiveInt] = Field(
+        default_factory=lambda: [256, 256], min_length=1, max_length=MAX_LAYERS
+    )
+    """Hidden layer widths of every network (policies and critics); their estimated memory
+    must fit MAX_NETWORK_BYTES (checked with the library's size, see `network_bytes`)."""
+    lr: float = Field(3e-5, gt=0, le=1)
     """Adam learning rate of all networks (and of both temperatures unless alpha_lr is set)."""
-    alpha_lr: float | None = Field(None, gt=0, allow_inf_nan=False)
+    alpha_lr: float | None = Field(None, gt=0, le=1)
     """Adam learning rate of the two log-temperatures; null means lr (paper). Short budgets
     need it higher than lr: log alpha moves about alpha_lr per step, so the paper's 3e-5
     takes ~100k steps to move alpha by e^3."""
-    init_alpha: float = Field(1.0, gt=0, allow_inf_nan=False)
+    init_alpha: float = Field(1.0, gt=0, le=MAX_FACTOR)
     """Initial value of both temperatures (the reference: log alpha = 0, alpha = 1)."""
-    batch_size: int = Field(1024, gt=0)
+    batch_size: int = Field(1024, gt=0, le=MAX_EPISODES)
     """Transitions (primitive calls) per gradient step."""
-    buffer_size: int = Field(1_000_000, gt=0)
+    buffer_size: int = Field(1_000_000, gt=0, le=MAX_BUFFER)
     """Replay capacity in primitive calls, preallocated (~446 MB at 1e6, obs 50, d 8)."""
     tau: float = Field(1e-3, gt=0, le=1)
     """Polyak rate of the target critics, per gradient step."""
     gamma: float = Field(0.99, ge=0, le=1)
     """Discount per primitive call (not per atomic step), as the reference."""
-    reward_scale: float = Field(1.0, gt=0)
+    reward_scale: float = Field(1.0, gt=0, le=MAX_FACTOR)
     """Multiplier on the stored reward in the critic target (the env's own scale is
     task.reward_scale)."""
-    task_entropy_factor: float = Field(0.5, ge=0)
+    task_entropy_factor: float = Field(0.5, ge=0, le=10)
     """Task-policy entropy target = factor * log k (paper 0.5; PegInsertion 0.375)."""
-    param_entropy_target: float | None = None
+    param_entropy_target: float | None = Field(None, ge=-1000, le=1000)
     """Parameter-policy entropy target; null means -max_a d_a (paper)."""
     high_entropy: EntropySchedule = Field(default_factory=EntropySchedule)
     """The high-initial-entropy phase (paper: the first 200 epochs)."""
-    logits_clamp: float = Field(10.0, gt=0)
+    logits_clamp: float = Field(10.0, gt=0, le=1000)
     """Task-policy logits are clamped to +-logits_clamp (reference: 10)."""
-    log_std_bounds: tuple[float, float] = (-20.0, 2.0)
-    """Clamp of the parameter heads' log std (reference: -20, 2)."""
+    log_std_bounds: tuple[
+        Annotated[float, Field(ge=-50, le=10)], Annotated[float, Field(ge=-50, le=10)]
+    ] = (-20.0, 2.0)
+    """Clamp of the parameter heads' log std (reference: -20, 2), each within [-50, 10]."""
 
     @field_validator("log_std_bounds")
     @classmethod
@@ -249,35 +335,35 @@ class AgentSpec(Strict):
             raise ValueError(f"log_std_bounds must be [low, high] with low < high, got {list(v)}")
         return v
 
-    init_w: float = Field(1e-3, gt=0)
+    init_w: float = Field(1e-3, gt=0, le=10)
     """Uniform init range of the policies' last layers."""
-    max_calls: int = Field(150, gt=0)
+    max_calls: int = Field(150, gt=0, le=MAX_HORIZON)
     """open_loop only: size of the call-index one-hot input (at most horizon calls)."""
 
 
 class TrainSpec(Strict):
     """How long to train: epochs of exploration then gradient steps (Algorithm 1)."""
 
-    epochs: int = Field(1000, ge=1)
+    epochs: PositiveCount = 1000
     """Training epochs (paper: 1000 x 3000 atomic steps)."""
-    warmup_steps: int = Field(30_000, ge=0)
+    warmup_steps: Count = 30_000
     """Atomic steps collected with the initial policy before any gradient step."""
-    expl_steps_per_epoch: int = Field(3000, ge=1)
+    expl_steps_per_epoch: PositiveCount = 3000
     """Atomic steps of exploration per epoch."""
-    train_steps_per_epoch: int = Field(1000, ge=0)
+    train_steps_per_epoch: Count = 1000
     """Gradient steps per epoch."""
-    checkpoint_every: int = Field(10, ge=1)
+    checkpoint_every: PositiveCount = 10
     """Epochs between checkpoints (one is always written at the end)."""
 
 
 class EvalSpec(Strict):
     """Evaluation with the deterministic policy (argmax primitive, tanh of the mean)."""
 
-    every: int = Field(10, ge=1)
+    every: PositiveCount = 10
     """Epochs between evaluations (paper: every 30k atomic steps = 10 epochs)."""
-    episodes: int = Field(20, ge=1)
+    episodes: Episodes = 20
     """Episodes of each periodic evaluation."""
-    final_episodes: int = Field(20, ge=1)
+    final_episodes: Episodes = 20
     """Episodes of the final evaluation, the figure the report tabulates."""
 
 
@@ -288,9 +374,9 @@ class LoggingSpec(Strict):
     """Write episodes to MCAP files under the run folder's episodes/."""
     atomic_poses: bool = True
     """Log the end-effector (and object) pose at every atomic step."""
-    train_episodes_every: int = Field(1, ge=0)
+    train_episodes_every: Count = 1
     """Log every n-th exploration episode (0: none); evaluation episodes are always logged."""
-    segment_epochs: int = Field(1, ge=1)
+    segment_epochs: PositiveCount = 1
     """Epochs per MCAP segment file (a kill loses at most the open segment)."""
 
 
@@ -316,6 +402,20 @@ class ExperimentSpec(Strict):
     """Seeds Python, NumPy, torch and the evaluation episodes' task seeds."""
     device: Literal["cpu", "cuda", "auto"] = "auto"
     """Where the networks run; auto: cuda when torch sees a GPU, else cpu."""
+
+    @field_validator("agent")
+    @classmethod
+    def _networks_fit(cls, agent: AgentSpec, info: ValidationInfo) -> AgentSpec:
+        library = info.data.get("library")
+        k = len(library.names) if library is not None else 1
+        need = network_bytes(agent, k)
+        if need > MAX_NETWORK_BYTES:
+            raise ValueError(
+                f"hidden_sizes {agent.hidden_sizes} with batch_size {agent.batch_size} and "
+                f"{k} primitives need about {need / 2**30:,.1f} GiB for the networks, over "
+                f"the limit of {MAX_NETWORK_BYTES / 2**30:g} GiB; use smaller layers"
+            )
+        return agent
 
     @field_validator("name")
     @classmethod
@@ -352,3 +452,26 @@ class BudgetsFile(Strict):
     """Named training budgets (smoke, quick, paper) as overrides (specs/budgets.yaml)."""
 
     budgets: dict[str, BaselineSpec]
+
+
+def network_bytes(agent: AgentSpec, k: int) -> int:
+    """A lower bound on the memory (bytes, float32) the agent's networks need for a library of
+    k primitives, with every input and output taken as one wide: the task policy (k > 1),
+    the parameter heads (k, or one for `flat`) and the twin critics, each with its
+    gradient and Adam's two moments, plus the target critics and the hidden activations
+    of one batch (the critics evaluate every primitive), kept for the backward pass.
+    The one rule for "can these networks be allocated", checked when a spec is validated.
+    """
+    hidden = list(agent.hidden_sizes)
+
+    def mlp(n_in: int, n_out: int) -> int:
+        sizes = [n_in, *hidden, n_out]
+        return sum(a * b + b for a, b in zip(sizes[:-1], sizes[1:], strict=True))
+
+    task_in = agent.max_calls if agent.method == "open_loop" else 1
+    heads = 1 if agent.method == "flat" else k
+    task = mlp(task_in, k) if k > 1 else 0
+    critic = 2 * mlp(1 + k, 1)
+    trainable = task + heads * mlp(1, 2) + critic
+    rows = agent.batch_size * sum(hidden) * (2 * k + heads + (1 if k > 1 else 0))
+    return 4 * (4 * trainable + critic + 2 * rows)
