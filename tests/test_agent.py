@@ -80,6 +80,40 @@ def test_baseline_variants_train(method: str) -> None:
     assert any(not torch.equal(a, b) for a, b in zip(before, agent.heads.parameters(), strict=True))
 
 
+def _force_primitive(agent: Agent, j: int) -> None:
+    """Make the task policy pick primitive j whatever the input (last layer: bias only)."""
+    c = agent.spec.logits_clamp
+    with torch.no_grad():
+        agent.task.weights[-1].zero_()
+        agent.task.biases[-1].fill_(-c)
+        agent.task.biases[-1][..., j] = c
+
+
+@pytest.mark.parametrize("method", ["flat", "maple"])
+def test_flat_draws_x_independently_of_the_primitive(method: str) -> None:
+    """Flat: one parameter distribution for every primitive, so the same noise gives the
+    same x whichever primitive the task policy picks; MAPLE's x depends on the primitive."""
+    env = ToyPAMDP()
+    agent = make_agent(env.obs_dim, env.param_dims, _spec(method), device=CPU, seed=0)
+    g = torch.Generator().manual_seed(0)
+    with torch.no_grad():
+        for p in agent.heads.parameters():
+            p.copy_(torch.randn(p.shape, generator=g) * 0.5)
+    obs = env.reset(seed=3)
+    noise = agent.act_gen.get_state()
+    xs = {}
+    for j in range(agent.k):
+        _force_primitive(agent, j)
+        for deterministic in (False, True):
+            agent.act_gen.set_state(noise)
+            a, x = agent.act(obs, 0, deterministic)
+            assert a == j
+            xs[j, deterministic] = x
+    for deterministic in (False, True):
+        same = np.array_equal(xs[0, deterministic], xs[1, deterministic])
+        assert same == (method == "flat"), deterministic
+
+
 def test_open_loop_task_policy_ignores_the_observation() -> None:
     env = ToyPAMDP()
     agent = make_agent(env.obs_dim, env.param_dims, _spec("open_loop"), device=CPU, seed=0)

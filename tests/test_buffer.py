@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch
@@ -63,8 +65,21 @@ def test_empty_sample_is_a_clear_error() -> None:
         ReplayBuffer(4, 2, 1, 5).sample(2, np.random.default_rng(0))
 
 
+def _resident_bytes() -> int:
+    """This process's resident memory (Linux: /proc/self/statm, in pages)."""
+    import os
+
+    return int(Path("/proc/self/statm").read_text().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+
+
 def test_paper_size_memory() -> None:
-    """1e6 calls at obs 50, padded 8: ~445 MB, reserved lazily (np.zeros)."""
+    """1e6 calls at obs 50, padded 8: ~446 MB of arrays, reserved lazily (np.zeros): resident
+    memory grows with the calls stored, not with the capacity."""
+    before = _resident_bytes()
     buf = ReplayBuffer(1_000_000, obs_dim=50, param_dim=8, max_calls=150)
-    per_call = 2 * 50 * 4 + 8 * 4 + 4 + 4 + 2 + 2 * 2
-    assert buf.nbytes == 1_000_000 * per_call == 446_000_000
+    per_call = 2 * 50 * 4 + 8 * 4 + 4 + 4 + 2 + 2 * 2  # obs, next_obs, params, reward, done, ...
+    assert buf.nbytes == 1_000_000 * per_call
+    assert buf.obs.dtype == np.float32 and buf.call_index.dtype == np.int16
+    _fill(buf, 10_000)
+    grown = _resident_bytes() - before
+    assert grown < 40 * 2**20, f"{grown / 2**20:.0f} MB resident for 1% of the buffer"

@@ -279,7 +279,10 @@ def test_maple_entry_point(runs: Path, tmp_path: Path) -> None:
     )  # fmt: skip
     assert p.returncode == 0, p.stderr
     assert "| Atomic | 40.0 ± 10.0 (2) | 0.0 ± 0.0 (1) | 20.0 |" in p.stdout
-    assert (tmp_path / "o" / "report.md").exists()
+    md = (tmp_path / "o" / "report.md").read_text()
+    assert "| Atomic | 40.0 ± 10.0 (2) | 0.0 ± 0.0 (1) | 20.0 |" in md
+    for figure in ("curves_Lift.png", "curves_Door.png"):  # written and linked
+        assert f"]({figure})" in md and (tmp_path / "o" / figure).stat().st_size > 5000
 
 
 def test_sketches_from_mcap_when_final_json_has_none(tmp_path: Path) -> None:

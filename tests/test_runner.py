@@ -310,7 +310,9 @@ def check_lift_run(final: dict, rows: list[dict], spec: ExperimentSpec, folder: 
         assert "atomic" not in library and library
     assert json.loads((folder / "run.json").read_text())["status"] == "done"
     assert rf.load_checkpoint(folder)["counters"]["grad_steps"] == 5
-    assert (folder / "episodes" / "segment_00000.mcap").stat().st_size > 0
+    logged = read_episodes(folder, modes=("eval",)).episodes  # the final evaluation's
+    assert [e["sketch"] for e in logged] == final["sketches"]
+    assert [e["success"] for e in logged] == final["successes"]
 
 
 @pytest.mark.parametrize("baseline", [b for b in BASELINES if b != "maple"])
