@@ -3,14 +3,20 @@
 Resolution order, each a deep merge on top of the previous (mappings merge key by key;
 lists and scalars replace):
 
-1. the `extends:` chain, parents first (paths relative to the file that names them);
+1. the `extends:` chain, parents first (paths relative to the file that names them; a
+   parent not found there is looked up in the shipped specs folder, so that a spec of
+   your own can say `extends: defaults.yaml` or `extends: lift.yaml` after any install);
 2. the baseline's `overrides` from `baselines.yaml`;
 3. the budget's `overrides` from `budgets.yaml`;
 4. `--set dotted.key=VALUE` arguments, VALUE parsed as a YAML scalar or flow value.
 
-`baselines.yaml` and `budgets.yaml` are looked up beside the spec, then in the project's
-`specs/` folder. Every value remembers where it was written, so a validation error names
-the file, line and column that set it.
+`baselines.yaml` and `budgets.yaml` are looked up beside the spec, then in the shipped
+specs folder (`SPECS_DIR`: the package's data in a wheel install, maple_cli/data/specs;
+else the checkout's specs/). Primitives are looked up in `library.dirs`, then in
+`PRIMITIVES_DIR` (maple_cli/data/primitives, else the checkout's primitives/).
+
+Every value remembers where it was written, so a validation error names the file, line
+and column that set it. YAML is read by `maple_cli.spec.reader` (bounded: see its limits).
 """
 
 from __future__ import annotations
@@ -92,11 +98,13 @@ def _resolve_extends(path: Path, stack: tuple[Path, ...] = ()) -> Located:
     if not isinstance(parent, str):
         raise SpecError([f"{mark}: extends: expected a file name, got {parent!r}"])
     parent_path = path.parent / parent
+    if not parent_path.is_file() and (SPECS_DIR / parent).is_file():
+        parent_path = SPECS_DIR / parent
     if not parent_path.is_file():
         raise SpecError(
             [
                 f"{mark}: extends: parent '{parent}' not found "
-                f"(looked for {parent_path}); fix the path"
+                f"(looked for {parent_path} and {SPECS_DIR / parent}); fix the path"
             ]
         )
     base = _resolve_extends(parent_path, (*stack, key))
