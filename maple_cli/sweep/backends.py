@@ -99,6 +99,24 @@ def _check_reachable(address: str) -> None:
         ) from None
 
 
+RAY_INSTALL = "pip install 'maple-cli[ray]'"
+"""How to add Ray, the optional dependency of `--backend ray`."""
+
+
+def import_ray() -> Any:
+    """The ray module; BackendError saying how to install it when it is missing."""
+    try:
+        import ray
+    except ModuleNotFoundError as exc:
+        if exc.name != "ray":
+            raise
+        raise BackendError(
+            f"--backend ray needs Ray, which is not installed: {RAY_INSTALL} (or `pip install "
+            f"'ray[default]>=2.9'`), or run on this machine with --backend local"
+        ) from None
+    return ray
+
+
 def _ray_execute(job: dict[str, Any]) -> dict[str, Any]:
     return execute(job)
 
@@ -115,8 +133,7 @@ class RayBackend:
     name = "ray"
 
     def __init__(self, address: str | None, num_cpus: int | None):
-        import ray
-
+        ray = import_ray()
         self.ray = ray
         kwargs: dict[str, Any] = {
             "include_dashboard": False,

@@ -1,0 +1,42 @@
+"""Packaging: Ray is an extra (`maple-cli[ray]`, in `dev`), and `--backend ray` without it
+says how to install it."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+NO_RAY = """
+import sys
+sys.modules["ray"] = None  # Ray not installed: `import ray` raises ModuleNotFoundError
+sys.argv = ["maple", *sys.argv[1:]]
+from maple_cli.cli import main
+main()
+"""
+
+
+def test_ray_is_an_extra_that_dev_includes() -> None:
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    assert not [d for d in project["dependencies"] if d.startswith("ray")]
+    extras = project["optional-dependencies"]
+    assert extras["ray"] == ["ray[default]>=2.9"]
+    assert "maple-cli[ray]" in extras["dev"]
+
+
+def test_backend_ray_without_ray_says_how_to_install_it(tmp_path: Path) -> None:
+    runs = tmp_path / "runs"
+    args = ["sweep", "specs/lift.yaml", "--baselines", "maple", "--seeds", "0",
+            "--backend", "ray", "--runs-dir", str(runs)]  # fmt: skip
+    res = subprocess.run(
+        [sys.executable, "-c", NO_RAY, *args],
+        cwd=ROOT, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert res.returncode == 2, res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "pip install 'maple-cli[ray]'" in lines[0], res.stderr
+    assert lines[0].startswith("error: --backend ray needs Ray")
+    assert not runs.exists() or not any(runs.iterdir())
