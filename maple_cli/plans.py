@@ -15,12 +15,23 @@ evaluated just before their call, on the state then, so a plan is closed-loop ac
 
 Names an expression may use: every point the task exposes (`maple_points`), `<name>_yaw`
 for its yaws, `eef` and `eef_yaw` (the end effector now), `pi`, and the helpers in HELPERS.
+
+An expression is arithmetic, not Python: numbers, names, `+ - * / // % **`, unary minus,
+[lists] (vectors), indexing and slicing (`cube[0]`, `eef[:2]`) and calls of the helpers
+(positional or keyword arguments). Nothing else (attributes, lambdas, comparisons, strings,
+comprehensions) parses. It is evaluated by a small interpreter with bounds, so that no
+expression can run long or build much: every number is a float, a constant is at most
+MAX_CONSTANT in size, a value holds at most MAX_VALUES numbers, and every value must be
+finite. A problem at load or during an episode is a PlanError located at the parameter.
+A step whose expression names a point that is gone (every marker of Wipe wiped) ends its
+repeats; any other evaluation error ends the episode with a PlanError.
 """
 
 from __future__ import annotations
 
 import ast
 import math
+import operator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -28,8 +39,22 @@ from typing import Any
 import numpy as np
 
 from maple_cli.envs.pamdp import PrimitiveEnv
-from maple_cli.spec.loader import Mark, SpecError, read_yaml
+from maple_cli.spec.errors import Mark, SpecError
 from maple_cli.spec.primitive import PrimitiveSpec
+from maple_cli.spec.reader import read_yaml
+
+MAX_TEXT = 4000
+"""Characters in one expression (the longest shipped one, in cleanup.yaml, has ~900)."""
+MAX_NODES = 1000
+"""Syntax-tree nodes in one expression."""
+MAX_DEPTH = 60
+"""Nesting depth of one expression's syntax tree."""
+MAX_CONSTANT = 1e6
+"""Largest magnitude of a number written in an expression (world units are metres)."""
+MAX_VALUES = 64
+"""Most numbers any value an expression builds may hold (a parameter has at most ~8)."""
+MAX_REPEAT = 10_000
+"""Largest `repeat` of a step (every call takes at least one atomic step of the budget)."""
 
 
 class PlanError(SpecError):
@@ -87,6 +112,175 @@ HELPERS: dict[str, Any] = {
 `rot(v, a)` rotates v's xy part by angle a about z (offsets in an object's frame)."""
 
 
+class ExprError(Exception):
+    """An expression that is not allowed or cannot be evaluated (message without location)."""
+
+
+_BINARY = {
+    ast.Add: operator.add,
+    ast.Sub: operator.sub,
+    ast.Mult: operator.mul,
+    ast.Div: operator.truediv,
+    ast.FloorDiv: operator.floordiv,
+    ast.Mod: operator.mod,
+    ast.Pow: operator.pow,
+}
+_UNARY = {ast.USub: operator.neg, ast.UAdd: operator.pos}
+_ALLOWED = "numbers, names, + - * / // % **, unary minus, [lists], indexing and helper calls"
+
+
+def _short(node: ast.AST) -> str:
+    try:
+        return _clip(ast.unparse(node), 40)
+    except RecursionError:
+        return "(a deeply nested term)"
+
+
+def _value(value: Any, node: ast.AST) -> float | np.ndarray:
+    """Check one intermediate value: a real finite float or a small float array."""
+    if isinstance(value, bool) or value is None or callable(value):
+        raise ExprError(f"'{_short(node)}' is not a number or a vector")
+    if isinstance(value, int | float | np.number):
+        if isinstance(value, complex | np.complexfloating):
+            raise ExprError(f"'{_short(node)}' is not a real number")
+        out: float | np.ndarray = float(value)
+    else:
+        if isinstance(value, complex):
+            raise ExprError(f"'{_short(node)}' is not a real number")
+        try:
+            arr = np.asarray(value)
+        except Exception as exc:  # noqa: BLE001 - a ragged or odd value
+            raise ExprError(f"'{_short(node)}' is not a vector ({_clip(str(exc), 120)})") from None
+        if arr.size > MAX_VALUES:
+            raise ExprError(f"'{_short(node)}' builds {arr.size} numbers (at most {MAX_VALUES})")
+        if arr.dtype.kind not in "biuf":
+            raise ExprError(f"'{_short(node)}' is not a number or a vector")
+        out = arr.astype(float)
+    if not np.all(np.isfinite(out)):
+        raise ExprError(f"'{_short(node)}' is not finite (inf or nan)")
+    return out
+
+
+def _index(node: ast.AST, names: dict[str, Any]) -> int | None:
+    if node is None:
+        return None
+    v = _evaluate(node, names)
+    if not isinstance(v, float) or v != int(v):
+        raise ExprError(f"index '{_short(node)}' is not a whole number")
+    return int(v)
+
+
+def _evaluate(node: ast.AST, names: dict[str, Any]) -> Any:
+    """Evaluate one node of a checked tree (see _check_tree) on `names`."""
+    if isinstance(node, ast.Expression):
+        return _evaluate(node.body, names)
+    if isinstance(node, ast.Constant):
+        return float(node.value)
+    if isinstance(node, ast.Name):
+        if node.id not in names:
+            raise NameError(f"name '{node.id}' is not defined now")
+        value = names[node.id]
+        if callable(value):
+            raise ExprError(f"'{node.id}' is a helper; call it: {node.id}(...)")
+        return _value(value, node)
+    if isinstance(node, ast.BinOp):
+        a, b = _evaluate(node.left, names), _evaluate(node.right, names)
+        try:
+            with np.errstate(all="ignore"):
+                out = _BINARY[type(node.op)](a, b)
+        except (ArithmeticError, ValueError, TypeError) as exc:
+            raise ExprError(
+                f"'{_short(node)}': {_clip(str(exc), 120) or type(exc).__name__}"
+            ) from None
+        return _value(out, node)
+    if isinstance(node, ast.UnaryOp):
+        return _value(_UNARY[type(node.op)](_evaluate(node.operand, names)), node)
+    if isinstance(node, ast.List | ast.Tuple):
+        items = [_evaluate(e, names) for e in node.elts]
+        return _value(items, node)
+    if isinstance(node, ast.Subscript):
+        base = _evaluate(node.value, names)
+        if not isinstance(base, np.ndarray):
+            raise ExprError(f"'{_short(node.value)}' is a number; only vectors take an index")
+        sl = node.slice
+        if isinstance(sl, ast.Slice):
+            key: Any = slice(
+                _index(sl.lower, names), _index(sl.upper, names), _index(sl.step, names)
+            )
+            if key.step == 0:
+                raise ExprError(f"'{_short(node)}': a slice step cannot be zero")
+        else:
+            key = _index(sl, names)
+        try:
+            return _value(base[key], node)
+        except IndexError as exc:
+            raise ExprError(f"'{_short(node)}': {exc}") from None
+    if isinstance(node, ast.Call):
+        fn = names.get(node.func.id)  # _check_tree allows only a name as the callee
+        if not callable(fn):
+            raise ExprError(f"'{node.func.id}' is not a helper one can call")
+        args = [_evaluate(a, names) for a in node.args]
+        kwargs = {k.arg: _evaluate(k.value, names) for k in node.keywords}
+        try:
+            with np.errstate(all="ignore"):
+                out = fn(*args, **kwargs)
+        except Exception as exc:  # noqa: BLE001 - a helper's own error is the input's
+            raise ExprError(
+                f"'{_short(node)}': {type(exc).__name__}: {_clip(str(exc), 120)}"
+            ) from None
+        return _value(out, node)
+    raise ExprError(f"'{_short(node)}' is not allowed (allowed: {_ALLOWED})")
+
+
+def _check_tree(tree: ast.Expression) -> None:
+    """Reject, before anything runs, what the evaluator does not take, and oversize trees."""
+    count = 0
+    stack: list[tuple[ast.AST, int]] = [(tree.body, 1)]
+    while stack:
+        node, depth = stack.pop()
+        count += 1
+        if count > MAX_NODES:
+            raise ExprError(f"the expression is too long (at most {MAX_NODES} terms)")
+        if depth > MAX_DEPTH:
+            raise ExprError(f"the expression nests too deep (at most {MAX_DEPTH} levels)")
+        if isinstance(node, ast.Constant):
+            v = node.value
+            if isinstance(v, bool) or not isinstance(v, int | float):
+                raise ExprError(f"{v!r} is not a number (allowed: {_ALLOWED})")
+            if not abs(v) <= MAX_CONSTANT:
+                raise ExprError(
+                    f"the number {_short(node)} is too large (at most {MAX_CONSTANT:g} in size)"
+                )
+            continue
+        if isinstance(node, ast.Name):
+            continue
+        if isinstance(node, ast.BinOp) and type(node.op) in _BINARY:
+            children = [node.left, node.right]
+        elif isinstance(node, ast.UnaryOp) and type(node.op) in _UNARY:
+            children = [node.operand]
+        elif isinstance(node, ast.List | ast.Tuple) and not any(
+            isinstance(e, ast.Starred) for e in node.elts
+        ):
+            children = list(node.elts)
+        elif isinstance(node, ast.Subscript):
+            sl = node.slice
+            parts = [sl.lower, sl.upper, sl.step] if isinstance(sl, ast.Slice) else [sl]
+            children = [node.value, *(p for p in parts if p is not None)]
+        elif (
+            isinstance(node, ast.Call)
+            and isinstance(node.func, ast.Name)
+            and not any(isinstance(a, ast.Starred) for a in node.args)
+            and all(k.arg is not None for k in node.keywords)
+        ):
+            children = [*node.args, *(k.value for k in node.keywords)]
+        else:
+            what = {ast.Attribute: "attribute access", ast.Lambda: "lambda"}.get(
+                type(node), f"'{_short(node)}'"
+            )
+            raise ExprError(f"{what} is not allowed (allowed: {_ALLOWED})")
+        stack.extend((c, depth + 1) for c in children)
+
+
 @dataclass
 class PlanStep:
     primitive: str
@@ -94,6 +288,8 @@ class PlanStep:
     params: dict[str, tuple[Any, ast.Expression, Mark]]
     repeat: int
     mark: Mark
+    number: int = 0
+    """The step's index in the plan's `steps` list (for messages)."""
 
 
 @dataclass
@@ -132,23 +328,57 @@ def _names(tree: ast.AST) -> set[str]:
     return {n.id for n in ast.walk(tree) if isinstance(n, ast.Name)}
 
 
+def _number_text(value: Any) -> str | None:
+    """A YAML number or list of numbers as expression text; None if it is not one."""
+    if isinstance(value, bool):
+        return None
+    if isinstance(value, int | float):
+        if not abs(value) <= MAX_CONSTANT:  # also nan and inf
+            raise ExprError(f"{value!r} is not a finite number of at most {MAX_CONSTANT:g}")
+        return repr(float(value))
+    if isinstance(value, list) and len(value) <= MAX_VALUES:
+        items = [_number_text(v) for v in value]
+        return None if None in items else "[" + ", ".join(items) + "]"
+    return None
+
+
 def _compile(text: Any, mark: Mark, where: str, errors: list[str]) -> ast.Expression | None:
-    if isinstance(text, int | float | list):
-        text = repr(text)
     if not isinstance(text, str):
-        errors.append(f"{mark}: {where}: expected an expression or a number list")
+        try:
+            written = _number_text(text)
+        except ExprError as exc:
+            errors.append(f"{mark}: {where}: {exc}")
+            return None
+        if written is None:
+            errors.append(f"{mark}: {where}: expected an expression or a number list")
+            return None
+        text = written
+    if len(text) > MAX_TEXT:
+        errors.append(f"{mark}: {where}: the expression is longer than {MAX_TEXT} characters")
         return None
     try:
-        tree = ast.parse(text, mode="eval")
+        tree = ast.parse(text.strip(), mode="eval")
     except SyntaxError as exc:
-        errors.append(f"{mark}: {where}: cannot parse '{text}' ({exc.msg})")
+        errors.append(f"{mark}: {where}: cannot parse '{_clip(text)}' ({exc.msg})")
         return None
-    # Expressions are arithmetic over named points: no dunder attributes, so an expression
-    # cannot climb from a value to Python's internals.
-    if any(isinstance(n, ast.Attribute) and n.attr.startswith("_") for n in ast.walk(tree)):
-        errors.append(f"{mark}: {where}: '{text}' uses a private attribute; not allowed")
+    except (RecursionError, MemoryError):
+        errors.append(f"{mark}: {where}: cannot parse '{_clip(text)}' (it nests too deep)")
+        return None
+    except ValueError as exc:  # e.g. an integer literal of thousands of digits
+        errors.append(f"{mark}: {where}: cannot parse '{_clip(text)}' ({exc})")
+        return None
+    try:
+        _check_tree(tree)
+    except ExprError as exc:
+        errors.append(f"{mark}: {where}: {exc}")
         return None
     return tree
+
+
+def _clip(text: str, limit: int = 60) -> str:
+    """Text for a one-line message: no newlines, at most `limit` characters."""
+    text = " ".join(text.split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def load_plan(path: str | Path, env: PrimitiveEnv) -> Plan:
@@ -161,8 +391,11 @@ def load_plan(path: str | Path, env: PrimitiveEnv) -> Plan:
     errors: list[str] = []
     root = marks[()]
     unknown = set(data) - {"steps", "description", "task"}
-    for key in sorted(unknown):
-        errors.append(f"{marks[(key,)]}: {key}: unknown key (allowed: steps, description, task)")
+    for key in sorted(unknown, key=str):
+        errors.append(
+            f"{marks.get((key,), root)}: {_clip(str(key))}: unknown key "
+            "(allowed: steps, description, task)"
+        )
     steps_raw = data.get("steps")
     if not isinstance(steps_raw, list) or not steps_raw:
         raise PlanError([*errors, f"{root}: steps: a plan needs a non-empty list of steps"])
@@ -177,40 +410,42 @@ def load_plan(path: str | Path, env: PrimitiveEnv) -> Plan:
         if not isinstance(raw, dict):
             errors.append(f"{smark}: steps.{i}: expected a mapping with `primitive`")
             continue
-        for key in sorted(set(raw) - {"primitive", "params", "repeat"}):
+        for key in sorted(set(raw) - {"primitive", "params", "repeat"}, key=str):
             errors.append(
-                f"{marks[('steps', i, key)]}: steps.{i}.{key}: unknown key "
+                f"{marks.get(('steps', i, key), smark)}: steps.{i}.{_clip(str(key))}: unknown key "
                 "(allowed: primitive, params, repeat)"
             )
         name = raw.get("primitive")
-        if name not in env.names:
+        if not isinstance(name, str) or name not in env.names:
             pm = marks.get(("steps", i, "primitive"), smark)
             errors.append(
-                f"{pm}: steps.{i}.primitive: '{name}' is not in this spec's library "
+                f"{pm}: steps.{i}.primitive: '{_clip(str(name))}' is not in this spec's library "
                 f"({', '.join(env.names)})"
             )
             continue
         index = env.names.index(name)
         prim = env.library[index]
         repeat = raw.get("repeat", 1)
-        if not isinstance(repeat, int) or repeat < 1:
+        if isinstance(repeat, bool) or not isinstance(repeat, int) or not 1 <= repeat <= MAX_REPEAT:
             errors.append(
                 f"{marks.get(('steps', i, 'repeat'), smark)}: steps.{i}.repeat: "
-                "expected a whole number >= 1"
+                f"expected a whole number from 1 to {MAX_REPEAT}, got {_clip(repr(repeat))}"
             )
             repeat = 1
-        params_raw = raw.get("params") or {}
+        params_raw = raw.get("params")
+        params_raw = {} if params_raw is None else params_raw
         if not isinstance(params_raw, dict):
-            errors.append(f"{smark}: steps.{i}.params: expected a mapping name -> expression")
+            pm = marks.get(("steps", i, "params"), smark)
+            errors.append(f"{pm}: steps.{i}.params: expected a mapping name -> expression")
             continue
         declared = {p.name: p for p in prim.params}
         compiled: dict[str, tuple[Any, ast.Expression, Mark]] = {}
         for pname, text in params_raw.items():
             pmark = marks.get(("steps", i, "params", pname), smark)
-            where = f"steps.{i}.params.{pname}"
-            if pname not in declared:
+            where = f"steps.{i}.params.{_clip(str(pname))}"
+            if not isinstance(pname, str) or pname not in declared:
                 errors.append(
-                    f"{pmark}: {where}: '{name}' has no parameter '{pname}' "
+                    f"{pmark}: {where}: '{name}' has no parameter '{_clip(str(pname))}' "
                     f"(it has: {', '.join(declared) or 'none'})"
                 )
                 continue
@@ -228,7 +463,7 @@ def load_plan(path: str | Path, env: PrimitiveEnv) -> Plan:
         for pname in declared:
             if pname not in compiled and pname not in params_raw:
                 errors.append(f"{smark}: steps.{i}.params: '{name}' needs parameter '{pname}'")
-        steps.append(PlanStep(name, index, compiled, repeat, smark))
+        steps.append(PlanStep(name, index, compiled, repeat, smark, i))
     if not errors:
         values = state_names(env)
         for st in steps:
@@ -238,14 +473,15 @@ def load_plan(path: str | Path, env: PrimitiveEnv) -> Plan:
                     continue
                 _, tree, pmark = st.params[p.name]
                 want = p.dim(env.atomic_dim)
+                where = f"steps.{st.number}.params.{p.name}"
                 try:
                     got = np.atleast_1d(_eval(tree, values)).size
-                except Exception as exc:  # noqa: BLE001 - any evaluation error is bad input
-                    errors.append(f"{pmark}: steps params.{p.name}: cannot evaluate ({exc})")
+                except (ExprError, NameError) as exc:
+                    errors.append(f"{pmark}: {where}: cannot evaluate: {exc}")
                     continue
                 if got != want:
                     errors.append(
-                        f"{pmark}: params.{p.name}: {st.primitive}'s {p.kind} parameter "
+                        f"{pmark}: {where}: {st.primitive}'s {p.kind} parameter "
                         f"'{p.name}' takes {want} value(s), the expression gives {got}"
                     )
     if errors:
@@ -277,11 +513,13 @@ def state_names(env: PrimitiveEnv) -> dict[str, Any]:
     return ns
 
 
-def _eval(tree: ast.Expression, names: dict[str, Any]) -> Any:
-    value = eval(compile(tree, "<plan>", "eval"), {"__builtins__": {}}, names)  # noqa: S307
-    if isinstance(value, list | tuple):
-        value = np.asarray(value, dtype=float)
-    return value
+def _eval(tree: ast.Expression, names: dict[str, Any]) -> float | np.ndarray:
+    """The value of a checked expression on `names`: a finite float or a small float array.
+    ExprError if it cannot be evaluated; NameError if it names a point that is gone now."""
+    try:
+        return _evaluate(tree, names)
+    except RecursionError:  # _check_tree bounds the depth; a helper might still recurse
+        raise ExprError("the expression nests too deep") from None
 
 
 def to_unit(prim: PrimitiveSpec, world: dict[str, np.ndarray], env: PrimitiveEnv) -> np.ndarray:
@@ -309,6 +547,22 @@ def to_unit(prim: PrimitiveSpec, world: dict[str, np.ndarray], env: PrimitiveEnv
     return out
 
 
+def _step_values(st: PlanStep, names: dict[str, Any], when: str) -> dict[str, Any] | None:
+    """The step's parameters in world units now; None if one names a point that is gone.
+    Any other evaluation error is a PlanError located at the parameter."""
+    world: dict[str, Any] = {}
+    for k, (_, tree, pmark) in st.params.items():
+        try:
+            world[k] = _eval(tree, names)
+        except NameError:
+            return None
+        except ExprError as exc:
+            raise PlanError(
+                [f"{pmark}: steps.{st.number}.params.{k}: cannot evaluate at {when}: {exc}"]
+            ) from None
+    return world
+
+
 def run_episode(
     env: PrimitiveEnv, plan: Plan, seed: int, keep_calls: bool = False
 ) -> EpisodeResult:
@@ -325,10 +579,9 @@ def run_episode(
             if done:
                 break
             names = state_names(env)
-            try:
-                world = {k: _eval(tree, names) for k, (_, tree, _) in st.params.items()}
-            except NameError:
-                continue  # a point the step needs is gone now (e.g. every marker wiped)
+            world = _step_values(st, names, f"call {len(sketch) + 1} of seed {seed}")
+            if world is None:
+                break  # a point the step needs is gone now (e.g. every marker wiped)
             params = to_unit(prim, world, env)
             _, reward, done, info = env.step(st.index, params)
             sketch.append(st.primitive)

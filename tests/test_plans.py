@@ -89,7 +89,7 @@ BAD = {
     "private attribute": (
         "- primitive: reach\n  params: {pos: 'cube.__class__'}\n",
         4,
-        "private attribute",
+        "attribute access is not allowed",
     ),
 }
 
