@@ -3,10 +3,11 @@
 Runs both baselines as `maple run specs/lift.yaml --baseline B --budget quick` (with
 `--resume` where a run was started), in parallel, one torch thread each, into
 runs/bench_learn_lift/, and every minute rewrites
-bench/results/learn_lift.json and learn_lift.png from their metrics.jsonl, so partial
-results exist while it runs. Killed, it resumes: run it again with the same arguments.
+bench/results/learn_lift/learn_lift.json and learn_lift.png (stem: --name) from their
+metrics.jsonl, so partial results exist while it runs. Killed, it resumes: run it again
+with the same arguments.
 
-    nohup .venv/bin/python bench/learn_lift.py > bench/results/learn_lift.log 2>&1 &
+    nohup .venv/bin/python bench/learn_lift.py > bench/results/learn_lift/learn_lift.log 2>&1 &
     .venv/bin/python bench/learn_lift.py --plot-only      # redraw from the run folders
 
 The figure of merit: the atomic steps (and wall time) at which `maple` first reaches >= 80%
@@ -25,7 +26,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-RESULTS = ROOT / "bench" / "results"
+RESULTS = ROOT / "bench" / "results" / "learn_lift"
 BASELINES = ("maple", "atomic")
 THRESHOLD = 0.8
 

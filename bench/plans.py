@@ -1,5 +1,5 @@
 """Plan success per task over seeded episodes (default 20, seeds 0..19): the figures the
-README's table quotes. Writes bench/results/plans.{json,md}.
+table in docs/primitives_and_tasks.md quotes. Writes bench/results/plans.{json,md}.
 
     .venv/bin/python bench/plans.py [--episodes 20] [--tasks lift stack ...]
 """

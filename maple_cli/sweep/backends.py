@@ -127,7 +127,7 @@ class RayBackend:
     With an address (`auto` or host:port) it joins that cluster; without one it starts a
     local Ray with `num_cpus` CPUs and shuts it down at the end. A task's run folder and log
     are written on the node that runs it: the runs folder must be on a filesystem shared
-    by the nodes at the same path (see the README).
+    by the nodes at the same path (see docs/sweeps.md).
     """
 
     name = "ray"
