@@ -249,12 +249,15 @@ def resolve_spec(
 
 
 def _absolute_library_dirs(located: Located) -> None:
-    dirs = (located.data.get("library") or {}).get("dirs")
+    """Relative library.dirs become absolute, relative to the file that set them (before
+    validation: anything that is not a list of strings is left for the schema to report)."""
+    library = located.data.get("library")
+    dirs = library.get("dirs") if isinstance(library, dict) else None
     if not isinstance(dirs, list):
         return
     for i, d in enumerate(dirs):
         mark = located.marks.get(("library", "dirs", i))
-        if isinstance(d, str) and mark and not Path(d).is_absolute():
+        if isinstance(d, str) and mark and "\0" not in d and not Path(d).is_absolute():
             base = Path(mark.file).parent if Path(mark.file).exists() else Path.cwd()
             dirs[i] = str((base / d).resolve())
 
@@ -322,7 +325,8 @@ def locate_errors(errors: Sequence[str], located: Located) -> list[str]:
 
 
 def _library_mark(located: Located, name: str, fallback_index: int) -> Mark | None:
-    names = (located.data.get("library") or {}).get("names") or []
+    library = located.data.get("library")
+    names = (library.get("names") if isinstance(library, dict) else None) or []
     index = names.index(name) if name in names else fallback_index
     return located.marks.get(("library", "names", index)) or located.marks.get(("library", "names"))
 
