@@ -7,7 +7,7 @@ import re
 
 import robosuite
 
-from maple_cli.envs.controller import osc_config
+from maple_cli.envs.controller import match_gripper_speed, osc_config
 from maple_cli.envs.pamdp import PrimitiveEnv
 from maple_cli.envs.tasks import TASKS
 from maple_cli.primitives.interpreter import BindError, check_primitive
@@ -67,6 +67,9 @@ def make_robosuite_env(spec: ExperimentSpec, render: bool = False):
         raise SpecError(
             [f"task.robot: robosuite has no robot '{task.robot}' (e.g. Panda)"]
         ) from None
+    if task.gripper:
+        for g in env.robots[0].gripper.values():
+            match_gripper_speed(g)
     return env  # task_class made sure it has maple_points()
 
 

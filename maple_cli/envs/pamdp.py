@@ -13,8 +13,9 @@ from collections.abc import Callable
 
 import numpy as np
 
+from maple_cli.control import ArmController
 from maple_cli.envs import affordance
-from maple_cli.envs.controller import ArmController
+from maple_cli.envs.lean_loop import LeanLoop, LeanLoopUnsupported
 from maple_cli.primitives.interpreter import ProgramRun, bind, reached_point
 from maple_cli.spec.loader import SpecError
 from maple_cli.spec.primitive import PrimitiveSpec
@@ -36,6 +37,18 @@ class PrimitiveEnv:
             np.asarray(ws.position_limits.low),
             np.asarray(ws.position_limits.high),
         )
+        self._lean: LeanLoop | None = None
+        if spec.task.control_loop == "fast":
+            try:
+                self._lean = LeanLoop(env)
+            except LeanLoopUnsupported as e:
+                raise SpecError(
+                    [
+                        f"task.control_loop: fast cannot drive {spec.task.env} ({e}); "
+                        "set task.control_loop: robosuite"
+                    ]
+                ) from None
+        self._env_step = env.step if self._lean is None else self._lean.step
         atomic_dim = self.ctrl.atomic_dim
         self.atomic_dim = atomic_dim
         self.names = [p.name for p in library]
@@ -67,6 +80,8 @@ class PrimitiveEnv:
             self.env.rng.bit_generator.state = np.random.default_rng(seed).bit_generator.state
             np.random.seed(seed % (2**32))
         self._obs_dict = self.env.reset()
+        if self._lean is not None:
+            self._lean.reset()
         self.ctrl.reset()
         self.steps_used = 0
         self._last_obs = self._vector(self._obs_dict)
@@ -129,7 +144,7 @@ class PrimitiveEnv:
                     break
                 # every call costs at least one atomic step, so episodes always end
                 a = ctrl.toward(ctrl.pos(), ctrl.yaw() if ctrl.has_yaw else None, 0.0)
-            obs, reward, _, _ = env.step(ctrl.atomic_to_env(a))
+            obs, reward, _, _ = self._env_step(ctrl.atomic_to_env(a))
             steps += 1
             reward_sum += reward
             success_any = success_any or bool(env._check_success())

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from maple_cli.envs.controller import ArmController, wrap_angle
+from maple_cli.control import ArmController, wrap_angle
 from maple_cli.spec.primitive import AtomicPhase, GripperPhase, MoveTo, PrimitiveSpec
 from maple_cli.spec.schema import WorkspaceSpec
 

@@ -1,0 +1,282 @@
+"""A lean `env.step` for our tasks: robosuite 1.5.2's own control step, minus its overhead.
+
+robosuite runs, for each of the 50 MuJoCo substeps of a 10 Hz control step, a stack of
+Python objects (robot -> composite controller -> OSC and gripper controllers) that rebuilds
+what cannot change inside the step: action limits, site ids, four fresh Jacobians and a full
+nv x nv mass matrix per controller (the gripper's controller builds one too and never uses
+it). That stack is about 80% of a control step; physics is about 13%.
+
+`LeanLoop.step(action)` does what `MujocoEnv.step` does, in the same order and with the same
+floating-point operations, so the state trajectory is robosuite's:
+
+- substep 0 (the policy step) goes through robosuite's own `robot.control(action, True)`:
+  it sets the OSC goal, the gripper's command (`format_action`, which integrates the grip
+  state) and the proprioceptive histories some tasks read (Wipe's force and acceleration
+  terms), exactly as robosuite does;
+- substeps 1..49 compute the arm torques here: OSC_POSE with absolute world goals
+  (`torques = J^T Lambda (kp e - kd v) + bias + nullspace`, robosuite's `opspace_matrices`,
+  `orientation_error` and `nullspace_torques` functions), clipped to the actuators' ranges,
+  into preallocated arrays. The gripper's actuator command is constant within a control step
+  (robosuite recomputes the same value every substep) and stays in `data.ctrl`;
+- observables are sampled on robosuite's schedule (one timer shared by observables that have
+  the same rate and no delay), then the reward, `_post_action` and the observation dict are
+  robosuite's.
+
+The gains, goal, nullspace posture and torque limits are read from robosuite's controller
+objects at every control step, so a changed controller config cannot silently diverge; a
+configuration this loop does not reproduce (another controller type, a moving base, a
+delta or base-frame input, interpolators, variable impedance) is refused when the loop is
+built. The physics is unchanged: the same timestep, substeps, solver and control rate.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numba
+import numpy as np
+from robosuite.controllers.parts.arm.osc import OperationalSpaceController
+from robosuite.controllers.parts.gripper.simple_grip import SimpleGripController
+from robosuite.environments.base import MujocoEnv
+from robosuite.environments.robot_env import RobotEnv
+from robosuite.robots.fixed_base_robot import FixedBaseRobot
+from robosuite.utils.control_utils import nullspace_torques, opspace_matrices, orientation_error
+from robosuite.utils.observables import NO_DELAY
+
+
+@numba.njit(cache=True)
+def _osc_torques(
+    mass, j_full, j_pos, j_ori, pos_err, ori_err, vel_pos_err, vel_ori_err,
+    kp, kd, bias, initial_joint, joint_pos, joint_vel, uncouple, low, high,
+):  # fmt: skip
+    """The tail of robosuite's `OperationalSpaceController.run_controller` and of
+    `robot.control`'s clipping, in one compiled call (the same operations in the same
+    order, calling robosuite's own jitted `opspace_matrices` and `nullspace_torques`)."""
+    desired_force = np.multiply(pos_err, kp[0:3]) + np.multiply(vel_pos_err, kd[0:3])
+    desired_torque = np.multiply(ori_err, kp[3:6]) + np.multiply(vel_ori_err, kd[3:6])
+    lambda_full, lambda_pos, lambda_ori, nullspace = opspace_matrices(mass, j_full, j_pos, j_ori)
+    if uncouple:
+        wrench = np.concatenate(
+            (np.dot(lambda_pos, desired_force), np.dot(lambda_ori, desired_torque))
+        )
+    else:
+        wrench = np.dot(lambda_full, np.concatenate((desired_force, desired_torque)))
+    torques = np.dot(j_full.T, wrench) + bias
+    torques += nullspace_torques(mass, nullspace, initial_joint, joint_pos, joint_vel)
+    return np.minimum(np.maximum(torques, low), high)
+
+
+class LeanLoopUnsupported(ValueError):
+    """The robosuite env's configuration is one the lean loop does not reproduce."""
+
+
+def _index(ids: list[int]) -> slice | np.ndarray:
+    """A slice for a contiguous run of ids (views, no copies), else an index array."""
+    if ids and list(ids) == list(range(ids[0], ids[0] + len(ids))):
+        return slice(ids[0], ids[0] + len(ids))
+    return np.asarray(ids, dtype=int)
+
+
+class LeanLoop:
+    """`env.step` for one robosuite ManipulationEnv with a single fixed-base arm on OSC_POSE."""
+
+    def __init__(self, env) -> None:
+        self.env = env
+        check_supported(env)
+        self._bind()
+
+    # -- binding ---------------------------------------------------------------------------
+    def _bind(self) -> None:
+        """(Re)bind to the env's sim and controller objects: robosuite rebuilds the
+        controllers at every reset, so `reset()` calls this."""
+        env = self.env
+        robot = env.robots[0]
+        self.robot = robot
+        self.arm: OperationalSpaceController = robot.part_controllers["right"]
+        self.model = env.sim.model._model
+        self.data = env.sim.data._data
+        m, arm = self.model, self.arm
+        self.n_substeps = int(env.control_timestep / env.model_timestep)
+        self.site = m.site(arm.ref_name).id
+        self.dofs = _index(arm.qvel_index)
+        self.dof_ids = np.asarray(arm.qvel_index, dtype=int)
+        self.qpos_ids = _index(arm.qpos_index)
+        self.act_ids = _index(robot._ref_actuators_indexes_dict["right"])
+        ctrlrange = m.actuator_ctrlrange[robot._ref_actuators_indexes_dict["right"]]
+        self.act_low = np.array(ctrlrange[:, 0])
+        self.act_high = np.array(ctrlrange[:, 1])
+        self.jacp = np.zeros((3, m.nv))
+        self.jacr = np.zeros((3, m.nv))
+        n = len(arm.qvel_index)
+        self.j_pos, self.j_ori, self.j_full = np.zeros((3, n)), np.zeros((3, n)), np.zeros((6, n))
+        self.full_m = np.zeros((m.nv, m.nv))
+        center = m.site(f"{arm.naming_prefix}{arm.part_name}_center").id
+        # robosuite subtracts the arm base's velocity; a base welded to the world body has an
+        # all-zero Jacobian, so its velocity is exactly zero and is not computed.
+        self.center = None if m.body_weldid[m.site_bodyid[center]] == 0 else center
+        self.center_jacp = np.zeros((3, m.nv))
+        self.center_jacr = np.zeros((3, m.nv))
+        self._bind_observables()
+
+    def _bind_observables(self) -> None:
+        """One shared timer for the enabled observables with the same rate and no delay
+        (all of ours); None (robosuite's own per-observable update) for any other mix."""
+        obs = [o for o in self.env._observables.values() if o.is_enabled()]
+        rates = {o._sampling_timestep for o in obs}
+        same = (
+            len(rates) == 1
+            and all(o._delayer is NO_DELAY for o in obs)
+            and len({(o._time_since_last_sample, o._sampled, o._current_delay) for o in obs}) <= 1
+        )
+        self.observables = obs if same and obs else None
+
+    def reset(self) -> None:
+        """Call after every env.reset()."""
+        self._bind()
+
+    # -- the control step ------------------------------------------------------------------
+    def arm_torques(self) -> np.ndarray:
+        """OSC_POSE torques for the arm from the current MuJoCo state (after mj_step1):
+        robosuite's `OperationalSpaceController.run_controller` for absolute world goals,
+        operation for operation (same functions, same array layouts), so the result is
+        bit-identical, clipped to the actuators' ranges as `robot.control` clips it."""
+        m, d, arm, dofs = self.model, self.data, self.arm, self.dofs
+        jacp, jacr, j_pos, j_ori, j_full = self.jacp, self.jacr, self.j_pos, self.j_ori, self.j_full
+        mujoco.mj_jacSite(m, d, jacp, jacr, self.site)
+        qvel = d.qvel
+        j_pos[:] = jacp[:, dofs]
+        j_ori[:] = jacr[:, dofs]
+        j_full[:3] = j_pos
+        j_full[3:] = j_ori
+        mujoco.mj_fullM(m, self.full_m, d.qM)
+        # robosuite's fancy indexing leaves the block Fortran-ordered; numba's inverse takes
+        # another LAPACK path for a C-ordered copy (1e-14 apart), so index the same way.
+        mass = self.full_m[self.dof_ids, :][:, self.dof_ids]
+
+        vel_pos_error = -np.dot(jacp, qvel)
+        vel_ori_error = -np.dot(jacr, qvel)
+        if self.center is not None:
+            mujoco.mj_jacSite(m, d, self.center_jacp, self.center_jacr, self.center)
+            vel_pos_error += np.dot(self.center_jacp, qvel)
+            vel_ori_error += np.dot(self.center_jacr, qvel)
+        return _osc_torques(
+            mass,
+            j_full,
+            j_pos,
+            j_ori,
+            arm.goal_pos - d.site_xpos[self.site],
+            orientation_error(arm.goal_ori, d.site_xmat[self.site].reshape(3, 3)),
+            vel_pos_error,
+            vel_ori_error,
+            arm.kp,
+            arm.kd,
+            d.qfrc_bias[dofs],
+            arm.initial_joint,
+            d.qpos[self.qpos_ids],
+            qvel[dofs],
+            arm.uncoupling,
+            self.act_low,
+            self.act_high,
+        )
+
+    def _sample_all(self, obs: list) -> None:
+        """Each observable's `update` sampling branch (its sensor, corrupter and filter)."""
+        cache = self.env._obs_cache
+        for o in obs:
+            value = np.array(o._filter(o._corrupter(o._sensor(cache))))
+            value = value[0] if len(value.shape) == 1 and value.shape[0] == 1 else value
+            o._current_observed_value = value
+            cache[o.name] = np.array(value)
+            o._current_delay = o._delayer()
+
+    def step(self, action: np.ndarray):
+        """robosuite's `MujocoEnv.step(action)`: (observations, reward, done, info)."""
+        env, m, d = self.env, self.model, self.data
+        if env.done:
+            raise ValueError("executing action in terminated episode")
+        env.timestep += 1
+        lite = env.lite_physics
+        arm_lite = self.arm.lite_physics
+        act_ids = self.act_ids
+        obs = self.observables
+        if obs is not None:
+            # robosuite's Observable.update timer, run once for all (the same floats every
+            # observable would compute), written back after the loop
+            dt, period = env.model_timestep, obs[0]._sampling_timestep
+            lead = obs[0]
+            t, sampled, delay = lead._time_since_last_sample, lead._sampled, lead._current_delay
+        for i in range(self.n_substeps):
+            if lite:
+                mujoco.mj_step1(m, d)
+            else:
+                mujoco.mj_forward(m, d)
+            if i == 0:
+                env._pre_action(action, policy_step=True)
+            else:
+                if not arm_lite:
+                    mujoco.mj_forward(m, d)  # robosuite's controller update forwards itself
+                d.ctrl[act_ids] = self.arm_torques()
+            if lite:
+                mujoco.mj_step2(m, d)
+            else:
+                mujoco.mj_step(m, d)
+            if obs is None:
+                env._update_observables()
+                continue
+            t += dt
+            if not sampled and period - delay >= t:
+                self._sample_all(obs)
+                sampled = True
+            if t >= period:
+                if not sampled:  # robosuite also prints a warning; impossible without delay
+                    self._sample_all(obs)
+                t %= period
+                sampled = False
+        if obs is not None:
+            for o in obs:
+                o._time_since_last_sample, o._sampled = t, sampled
+        env.cur_time += env.control_timestep
+        reward, done, info = env._post_action(action)
+        if env.viewer is not None and env.renderer != "mujoco":
+            env.viewer.update()
+        obs = env.viewer._get_observations() if env.viewer_get_obs else env._get_observations()
+        return obs, reward, done, info
+
+
+def check_supported(env) -> None:
+    """LeanLoopUnsupported unless env is a configuration the lean loop reproduces exactly."""
+    robots = getattr(env, "robots", None)
+    if robots is None or len(robots) != 1:
+        raise LeanLoopUnsupported("it drives exactly one robot")
+    robot = robots[0]
+    parts = robot.part_controllers
+    why = None
+    if set(parts) - {"right", "right_gripper"}:
+        why = f"it drives a single arm and its gripper (the robot has {sorted(parts)})"
+    elif not isinstance(parts.get("right"), OperationalSpaceController):
+        why = "the arm must be on OSC_POSE"
+    else:
+        arm = parts["right"]
+        if (arm.input_type, arm.input_ref_frame) != ("absolute", "world"):
+            why = "the OSC must take absolute world-frame goals"
+        elif not arm.use_ori or arm.impedance_mode != "fixed":
+            why = "the OSC must control the orientation with fixed impedance"
+        elif arm.interpolator_pos is not None or arm.interpolator_ori is not None:
+            why = "the OSC must have no interpolators"
+        elif arm.num_ref_sites != 1:
+            why = "the OSC must track one site"
+    grip = parts.get("right_gripper")
+    if (
+        why is None
+        and grip is not None
+        and (not isinstance(grip, SimpleGripController) or grip.interpolator is not None)
+    ):
+        why = "the gripper must be on robosuite's SimpleGripController without interpolator"
+    if why is None and not isinstance(robot, FixedBaseRobot):
+        why = "the robot's base must be fixed"
+    cls = type(env)
+    if why is None and (
+        cls.step is not MujocoEnv.step or cls._pre_action is not RobotEnv._pre_action
+    ):
+        why = f"{cls.__name__} overrides robosuite's step or _pre_action"
+    if why is not None:
+        raise LeanLoopUnsupported(why)

@@ -1,0 +1,155 @@
+"""The lean control loop against robosuite's own, on all eight tasks: the same torques at
+every substep from the same state, the same states and observations over random atomic
+actions and a scripted plan's episode, and a clear refusal of what it does not reproduce."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import robosuite
+
+from maple_cli.envs import build_env
+from maple_cli.envs.lean_loop import LeanLoop, LeanLoopUnsupported, check_supported
+from maple_cli.plans import load_plan, run_episode
+from maple_cli.spec.loader import SpecError, load_spec
+
+ROOT = Path(__file__).resolve().parents[1]
+TASKS = [
+    "lift",
+    "stack",
+    "pick_place_can",
+    "door",
+    "nut_assembly",
+    "wipe",
+    "cleanup",
+    "peg_insertion",
+]
+RANDOM_CALLS = 200
+
+
+def env_for(task: str, loop: str):
+    return build_env(
+        load_spec(ROOT / f"specs/{task}.yaml", overrides=[f"task.control_loop={loop}"])
+    )
+
+
+@pytest.fixture(scope="module", params=TASKS)
+def pair(request):
+    """(robosuite loop, lean loop) PrimitiveEnvs of one task."""
+    a, b = env_for(request.param, "robosuite"), env_for(request.param, "fast")
+    yield request.param, a, b
+    a.close()
+    b.close()
+
+
+def test_torques_match_robosuite_at_every_substep(pair) -> None:
+    """Driven by robosuite's loop, before each substep's mj_step2 the lean OSC computes the
+    torques from the very state robosuite's controllers saw; substep 0 (the policy step)
+    runs robosuite's own code in both loops."""
+    task, env, _ = pair
+    env.reset(11)
+    lean = LeanLoop(env.env)
+    sim = env.env.sim
+    step2 = sim.step2
+    worst, checked, substep = 0.0, 0, [0]
+
+    def checked_step2() -> None:
+        nonlocal worst, checked
+        if substep[0] % lean.n_substeps:
+            mine = lean.arm_torques()
+            theirs = np.array(sim.data.ctrl[lean.act_ids])
+            scale = max(float(np.max(np.abs(theirs))), 1e-12)
+            worst = max(worst, float(np.max(np.abs(mine - theirs))) / scale)
+            checked += 1
+        substep[0] += 1
+        step2()
+
+    sim.step2 = checked_step2
+    try:
+        rng = np.random.default_rng(5)
+        for _ in range(30):
+            env.step(0, rng.uniform(-1, 1, env.max_param_dim))
+    finally:
+        sim.step2 = step2
+    assert checked == 30 * (lean.n_substeps - 1)
+    assert worst <= 1e-9, f"{task}: largest relative torque difference {worst:.3g}"
+
+
+def test_random_atomic_actions_keep_states_together(pair) -> None:
+    """200 random atomic calls (with a reset where the budget runs out): every call's qpos,
+    qvel and observation vector, reward and success agree between the loops."""
+    task, a, b = pair
+    rng = np.random.default_rng(0)
+    oa, ob = a.reset(7), b.reset(7)
+    np.testing.assert_array_equal(oa, ob)
+    dev = 0.0
+    for k in range(RANDOM_CALLS):
+        params = rng.uniform(-1, 1, a.max_param_dim)
+        ra, rb = a.step(0, params), b.step(0, params)
+        da, db = a.env.sim.data, b.env.sim.data
+        dev = max(dev, float(np.max(np.abs(da.qpos - db.qpos))))
+        np.testing.assert_allclose(ra[0], rb[0], rtol=0, atol=1e-9)
+        assert ra[1] == pytest.approx(rb[1], abs=1e-9)
+        assert ra[3]["task_success"] == rb[3]["task_success"]
+        np.testing.assert_allclose(da.qvel, db.qvel, rtol=0, atol=1e-6)
+        if ra[2]:
+            a.reset(100 + k), b.reset(100 + k)
+    assert dev <= 1e-9, f"{task}: largest qpos deviation {dev:.3g}"
+
+
+def test_scripted_plan_episode_is_the_same(pair) -> None:
+    """A scripted plan's episode (seed 0): the same calls, states and outcome."""
+    task, a, b = pair
+    plan_a = load_plan(ROOT / f"specs/plans/{task}.yaml", a)
+    plan_b = load_plan(ROOT / f"specs/plans/{task}.yaml", b)
+    qpos = {}
+    for name, env in (("robosuite", a), ("fast", b)):
+        trace = []
+        env.on_atomic_step = lambda env=env, trace=trace: trace.append(env.env.sim.data.qpos.copy())
+        try:
+            res = run_episode(env, plan_a if env is a else plan_b, seed=0)
+        finally:
+            env.on_atomic_step = None
+        qpos[name] = (np.array(trace), res)
+    (qa, res_a), (qb, res_b) = qpos["robosuite"], qpos["fast"]
+    assert qa.shape == qb.shape
+    assert float(np.max(np.abs(qa - qb))) <= 1e-9
+    assert (res_a.success, res_a.sketch) == (res_b.success, res_b.sketch)
+    assert res_a.task_reward == pytest.approx(res_b.task_reward, abs=1e-9)
+
+
+def test_unsupported_controller_is_refused() -> None:
+    """robosuite's default (delta, base-frame) OSC is not what the lean loop reproduces."""
+    env = robosuite.make(
+        "Lift", robots="Panda", has_renderer=False, has_offscreen_renderer=False,
+        use_camera_obs=False,
+    )  # fmt: skip
+    try:
+        with pytest.raises(LeanLoopUnsupported, match="absolute world-frame"):
+            check_supported(env)
+    finally:
+        env.close()
+
+
+def test_task_overriding_pre_action_is_a_spec_error(tmp_path, monkeypatch) -> None:
+    """A task of one's own that changes robosuite's substep hook cannot take the lean loop:
+    a located spec error that names the switch, and the robosuite loop still runs it."""
+    (tmp_path / "lean_probe_task.py").write_text(
+        "from maple_cli.envs.tasks import MapleLift\n"
+        "class LeanProbeLift(MapleLift):\n"
+        "    def _pre_action(self, action, policy_step=False):\n"
+        "        super()._pre_action(action, policy_step)\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    sets = ["task.env=LeanProbeLift", "task.module=lean_probe_task"]
+    with pytest.raises(SpecError, match=r"task.control_loop: fast cannot drive LeanProbeLift"):
+        build_env(load_spec(ROOT / "specs/lift.yaml", overrides=sets))
+    env = build_env(
+        load_spec(ROOT / "specs/lift.yaml", overrides=[*sets, "task.control_loop=robosuite"])
+    )
+    try:
+        env.step(0, np.zeros(env.max_param_dim))
+    finally:
+        env.close()
