@@ -269,3 +269,42 @@ def test_validate_file_reports_hostile_files_as_spec_errors(tmp_path: Path) -> N
         exc, seconds = timed_error(lambda bad=bad: validate_file(bad))
         one_located_line(exc, str(bad))
         assert seconds < 2.0, case
+
+
+@pytest.mark.parametrize(
+    ("text", "overrides", "expected"),
+    [
+        ("library: [atomic]\n", [], r"bad\.yaml:2:1: library: Input should be a valid dictionary"),
+        ("name: x\n", ["library=.nan"], r"--set library=\.nan: library: Input should be"),
+        ("name: x\n", ['library.dirs=["a\\0b"]'], r"library\.dirs\.0: no such folder"),
+    ],
+)
+def test_a_malformed_library_is_a_spec_error(
+    tmp_path: Path, text: str, overrides: list[str], expected: str
+) -> None:
+    """The loader looks into `library` before validation; a wrong shape is still reported."""
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(f"extends: {LIFT}\n{text}")
+    with pytest.raises(SpecError) as info:
+        load_spec(bad, overrides=overrides)
+    assert re.search(expected, info.value.errors[0]), info.value.errors
+
+
+def test_text_that_is_not_utf8_is_located() -> None:
+    """A --set argument that was not UTF-8 arrives with surrogates: one line, no crash."""
+    with pytest.raises(SpecError) as info:
+        load_spec(LIFT, overrides=["task.env=\udcff"])
+    assert info.value.errors == [
+        "--set task.env=\udcff: task.env: the value is not valid YAML "
+        "(yaml: the text is not valid UTF-8; write it in UTF-8)"
+    ]
+
+
+def test_a_control_character_after_non_ascii_text_is_located_by_character(
+    tmp_path: Path,
+) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("a: 1\nbé: \x07\n")
+    with pytest.raises(SpecError) as info:
+        read_yaml(bad)
+    assert info.value.errors == [f"{bad}:2:5: yaml: character #x0007 is not allowed in YAML text"]

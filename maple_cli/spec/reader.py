@@ -313,9 +313,12 @@ class _Builder:
 
 
 def _reader_problem(exc: yaml.reader.ReaderError, text: str) -> YamlProblem:
-    before = text[: exc.position]
+    position = exc.position
+    if _LOADER is not yaml.SafeLoader:  # libyaml counts bytes of the UTF-8 text
+        position = len(text.encode("utf-8")[:position].decode("utf-8", "ignore"))
+    before = text[:position]
     line = before.count("\n")
-    col = exc.position - (before.rfind("\n") + 1)
+    col = position - (before.rfind("\n") + 1)
     char = exc.character
     code = ord(char) if isinstance(char, str) else int(char)
     return YamlProblem(line, col, f"yaml: character #x{code:04x} is not allowed in YAML text")
@@ -326,7 +329,15 @@ def parse_yaml(text: str, file: str) -> tuple[Any, dict[Path_, Mark], Mark | Non
 
     The root's mark is None when the text holds no document. Raises YamlProblem.
     """
-    size = len(text.encode("utf-8", "surrogatepass"))
+    try:
+        size = len(text.encode("utf-8"))
+    except UnicodeEncodeError as exc:  # a command-line argument that was not UTF-8
+        before = text[: exc.start]
+        raise YamlProblem(
+            before.count("\n"),
+            exc.start - (before.rfind("\n") + 1),
+            "yaml: the text is not valid UTF-8; write it in UTF-8",
+        ) from None
     if size > MAX_FILE_BYTES:
         raise YamlProblem(
             0, 0, f"the text is {size:,} bytes, over the limit of {MAX_FILE_BYTES:,}; split it"
