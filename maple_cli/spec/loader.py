@@ -33,7 +33,8 @@ from maple_cli.spec.primitive import PrimitiveSpec
 from maple_cli.spec.reader import Located, Path_, YamlProblem, parse_yaml, read_yaml
 from maple_cli.spec.schema import BaselinesFile, BudgetsFile, ExperimentSpec
 
-__all__ = ["Located", "Mark", "SpecError", "read_yaml"]  # re-exported for older imports
+# Mark, SpecError (maple_cli.spec.errors), Located and read_yaml (maple_cli.spec.reader) stay
+# importable from here for older imports; their homes are the modules named.
 
 PACKAGE_DATA = Path(__file__).resolve().parents[1] / "data"
 """Where a wheel ships the project's YAML (maple_cli/data/specs, maple_cli/data/primitives)."""
