@@ -454,24 +454,33 @@ class BudgetsFile(Strict):
     budgets: dict[str, BaselineSpec]
 
 
-def network_bytes(agent: AgentSpec, k: int) -> int:
-    """A lower bound on the memory (bytes, float32) the agent's networks need for a library of
-    k primitives, with every input and output taken as one wide: the task policy (k > 1),
-    the parameter heads (k, or one for `flat`) and the twin critics, each with its
-    gradient and Adam's two moments, plus the target critics and the hidden activations
-    of one batch (the critics evaluate every primitive), kept for the backward pass.
-    The one rule for "can these networks be allocated", checked when a spec is validated.
-    """
+def network_params(
+    agent: AgentSpec, k: int, obs_dim: int = 1, param_dim: int = 1
+) -> tuple[int, int]:
+    """(trainable, target) parameter counts of the agent's networks for k primitives: the
+    task policy (when k > 1; its input is the call one-hot for `open_loop`), the parameter
+    heads (k, or one shared for `flat`), the twin critics, and their target copies."""
     hidden = list(agent.hidden_sizes)
 
     def mlp(n_in: int, n_out: int) -> int:
         sizes = [n_in, *hidden, n_out]
         return sum(a * b + b for a, b in zip(sizes[:-1], sizes[1:], strict=True))
 
-    task_in = agent.max_calls if agent.method == "open_loop" else 1
+    task_in = agent.max_calls if agent.method == "open_loop" else obs_dim
     heads = 1 if agent.method == "flat" else k
     task = mlp(task_in, k) if k > 1 else 0
-    critic = 2 * mlp(1 + k, 1)
-    trainable = task + heads * mlp(1, 2) + critic
-    rows = agent.batch_size * sum(hidden) * (2 * k + heads + (1 if k > 1 else 0))
-    return 4 * (4 * trainable + critic + 2 * rows)
+    critic = 2 * mlp(obs_dim + k + param_dim, 1)
+    return task + heads * mlp(obs_dim, 2 * param_dim) + critic, critic
+
+
+def network_bytes(agent: AgentSpec, k: int, obs_dim: int = 1, param_dim: int = 1) -> int:
+    """The memory (bytes, float32) the agent's networks need for k primitives: every
+    trainable weight with its gradient and Adam's two moments, the target critics, and the
+    hidden activations of one batch (the critics evaluate every primitive) kept for the
+    backward pass. With the default one-wide observation and parameters it is a lower
+    bound, which is what a spec can be checked against before the task is built; this is
+    the one rule for "can these networks be allocated"."""
+    trainable, target = network_params(agent, k, obs_dim, param_dim)
+    heads = 1 if agent.method == "flat" else k
+    rows = agent.batch_size * sum(agent.hidden_sizes) * (2 * k + heads + (1 if k > 1 else 0))
+    return 4 * (4 * trainable + target + 2 * rows)
