@@ -8,27 +8,47 @@ from pathlib import Path
 import typer
 from rich.table import Table
 
-from maple_cli.cli.common import BAD_INPUT, RUNTIME_ERROR, emit_json, fail, stdout
+from maple_cli.cli.common import (
+    BAD_INPUT,
+    MAX_SEED,
+    RUNTIME_ERROR,
+    check_output_folder,
+    emit_json,
+    fail,
+    load_checked,
+    stdout,
+)
+
+MAX_EPISODES = 10_000
+"""Most episodes one rollout runs (as `maple sweep` takes at most 10,000 seeds)."""
 
 
 def rollout(
     spec: Path = typer.Argument(..., help="A task spec, e.g. specs/lift.yaml."),
     plan: Path = typer.Option(..., "--plan", "-p", help="A plan, e.g. specs/plans/lift.yaml."),
-    episodes: int = typer.Option(5, "--episodes", "-n", min=1, help="Seeded episodes to run."),
-    seed: int = typer.Option(0, "--seed", "-s", min=0, help="Seed of the first episode."),
+    episodes: int = typer.Option(
+        5, "--episodes", "-n", min=1, max=MAX_EPISODES, help="Seeded episodes to run."
+    ),
+    seed: int = typer.Option(
+        0, "--seed", "-s", min=0, max=MAX_SEED, help="Seed of the first episode."
+    ),
     sets: list[str] = typer.Option([], "--set", help="Override: dotted.key=VALUE (repeatable)."),
     video: Path | None = typer.Option(None, "--video", help="Render the episodes to FILE.mp4."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
 ) -> None:
     """Run a plan for N seeded episodes: success rate, task reward, atomic steps, sketches."""
-    from maple_cli.spec.loader import SpecError, load_spec, locate_errors, resolve_spec
+    from maple_cli.spec.loader import SpecError, locate_errors, resolve_spec
 
+    if seed + episodes - 1 > MAX_SEED:
+        fail([f"--seed {seed} --episodes {episodes}: the last seed passes {MAX_SEED}"])
+    if video is not None:
+        problem = _video_problem(video)
+        if problem:
+            fail([problem])
     try:
-        resolved = load_spec(spec, overrides=sets)
+        resolved = load_checked(spec, overrides=sets)
     except SpecError as exc:
         fail(exc.errors)
-    if video is not None and video.suffix.lower() != ".mp4":
-        fail([f"{video}: --video: give a file name ending in .mp4"])
     if video is not None:
         os.environ.setdefault("MUJOCO_GL", "egl")
     from maple_cli.envs import build_env
@@ -43,9 +63,7 @@ def rollout(
     try:
         try:
             the_plan = load_plan(plan, env)
-        except PlanError as exc:
-            fail(exc.errors, BAD_INPUT)
-        except SpecError as exc:
+        except SpecError as exc:  # a PlanError or the YAML reader's own
             fail(exc.errors, BAD_INPUT)
         frames: list = []
         if video is not None:
@@ -57,13 +75,12 @@ def rollout(
             env.on_atomic_step = grab
         try:
             results = [run_episode(env, the_plan, seed + i) for i in range(episodes)]
+        except PlanError as exc:  # an expression that fails on the state of a later call
+            fail(exc.errors, BAD_INPUT)
         except Exception as exc:  # noqa: BLE001 - a simulation failure is a runtime error
             fail([f"{plan}: the rollout failed: {type(exc).__name__}: {exc}"], RUNTIME_ERROR)
         if video is not None:
-            import imageio.v2 as imageio
-
-            video.parent.mkdir(parents=True, exist_ok=True)
-            imageio.mimwrite(video, frames, fps=resolved.task.control_freq, macro_block_size=8)
+            _write_video(video, frames, resolved.task.control_freq)
     finally:
         env.close()
     summary = {"spec": str(spec), "plan": str(plan), "seed": seed, **summarize(results)}
@@ -92,6 +109,28 @@ def rollout(
     if "wiped_fraction_mean" in summary:
         line += f", wiped {summary['wiped_fraction_mean']:.0%} of the markers"
     stdout.print(line)
+
+
+def _video_problem(video: Path) -> str | None:
+    """Why --video FILE cannot be written, or None (checked before anything runs)."""
+    if video.suffix.lower() != ".mp4":
+        return f"--video {video}: give a file name ending in .mp4"
+    if video.is_dir():
+        return f"--video {video}: is a folder; give a file name ending in .mp4"
+    return check_output_folder("--video", video, video.parent)
+
+
+def _write_video(video: Path, frames: list, fps: int) -> None:
+    """Write the MP4 whole or not at all: into a temporary file beside it, then rename."""
+    import imageio.v2 as imageio
+
+    video.parent.mkdir(parents=True, exist_ok=True)
+    tmp = video.with_name(f".{video.stem}.partial.mp4")
+    try:
+        imageio.mimwrite(tmp, frames, fps=fps, macro_block_size=8)
+        os.replace(tmp, video)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def register(app: typer.Typer) -> None:

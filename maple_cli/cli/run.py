@@ -12,7 +12,15 @@ import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
-from maple_cli.cli.common import OK, RUNTIME_ERROR, emit_json, fail
+from maple_cli.cli.common import (
+    MAX_SEED,
+    OK,
+    RUNTIME_ERROR,
+    emit_json,
+    fail,
+    load_checked,
+    require_output_folder,
+)
 
 INTERRUPTED = 130
 """Exit code after a Ctrl-C that stopped the run at a checkpoint (128 + SIGINT)."""
@@ -91,7 +99,7 @@ def run(
     ),
     baseline: str = typer.Option("maple", "--baseline", "-b", help="Baseline from baselines.yaml."),
     seed: int | None = typer.Option(
-        None, "--seed", min=0, max=2**32 - 1, help="Overrides the spec's seed."
+        None, "--seed", min=0, max=MAX_SEED, help="Overrides the spec's seed."
     ),
     budget: str = typer.Option("quick", "--budget", help="smoke | quick | paper (budgets.yaml)."),
     sets: list[str] = typer.Option([], "--set", help="Override: dotted.key=VALUE (repeatable)."),
@@ -116,14 +124,15 @@ def run(
         resume_diff,
         saved_spec,
     )
-    from maple_cli.spec.loader import SpecError, load_spec, locate_errors, resolve_spec
+    from maple_cli.spec.loader import SpecError, locate_errors, resolve_spec
 
     overrides = list(sets) + ([f"seed={seed}"] if seed is not None else [])
     try:
-        spec = load_spec(spec_path, baseline=baseline, budget=budget, overrides=overrides)
+        spec = load_checked(spec_path, baseline=baseline, budget=budget, overrides=overrides)
     except SpecError as exc:
         fail(exc.errors)
     folder = rf.run_folder(runs_dir, spec)
+    require_output_folder("--runs-dir", runs_dir, folder)
     try:
         state = check_folder(folder, resume)
         if state != "fresh" and (folder / "spec.yaml").is_file():

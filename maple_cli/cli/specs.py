@@ -8,18 +8,9 @@ import typer
 import yaml
 from rich.table import Table
 
-from maple_cli.cli.common import BAD_INPUT, emit_json, fail, stdout
-from maple_cli.spec.loader import (
-    PRIMITIVES_DIR,
-    SpecError,
-    load_library,
-    load_primitive,
-    load_spec,
-    locate_errors,
-    primitive_path,
-    resolve_spec,
-    validate_file,
-)
+from maple_cli.cli.common import BAD_INPUT, check_spec_file, emit_json, fail, load_checked, stdout
+from maple_cli.spec.errors import SpecError
+from maple_cli.spec.loader import PRIMITIVES_DIR, load_library, load_primitive, primitive_path
 
 
 def validate(
@@ -30,9 +21,7 @@ def validate(
     results = []
     for path in paths:
         try:
-            kind = validate_file(path)
-            if kind == "spec":
-                _check_task(path)
+            kind = check_spec_file(path)
             results.append({"file": str(path), "ok": True, "kind": kind, "errors": []})
         except SpecError as exc:
             results.append({"file": str(path), "ok": False, "kind": None, "errors": exc.errors})
@@ -49,21 +38,6 @@ def validate(
         raise typer.Exit(BAD_INPUT)
 
 
-def _check_task(path: Path) -> None:
-    """The task a spec names must exist (cheap: no simulation is built). Keypoint objects
-    are checked later, when `maple run`/`rollout` builds the task, before writing anything."""
-    from maple_cli.envs.factory import task_class
-
-    spec = load_spec(path)
-    try:
-        task_class(spec)
-    except SpecError as exc:
-        raise SpecError(locate_errors(exc.errors, resolve_spec(path))) from None
-    except Exception as e:  # the task's own module is broken (a syntax error, a bad import)
-        error = f"task.module: importing '{spec.task.module}' raised {type(e).__name__}: {e}"
-        raise SpecError(locate_errors([error], resolve_spec(path))) from None
-
-
 def spec_show(
     spec: Path = typer.Argument(..., help="A task spec, e.g. specs/lift.yaml."),
     baseline: str = typer.Option("maple", "--baseline", "-b", help="Baseline from baselines.yaml."),
@@ -75,7 +49,7 @@ def spec_show(
 ) -> None:
     """Print the fully resolved spec (inheritance, baseline, budget and --set applied)."""
     try:
-        resolved = load_spec(spec, baseline=baseline, budget=budget, overrides=sets)
+        resolved = load_checked(spec, baseline=baseline, budget=budget, overrides=sets)
     except SpecError as exc:
         fail(exc.errors)
     data = resolved.model_dump(mode="json")
@@ -92,7 +66,7 @@ def primitives(
     """The primitive library: name, parameters, padded dimension, step cap, affordance."""
     try:
         if spec is not None:
-            resolved = load_spec(spec)
+            resolved = load_checked(spec)
             prims = load_library(resolved)
             atomic_dim = _atomic_dim(resolved.task.controller, resolved.task.gripper)
             files = [primitive_path(p.name, resolved.library.dirs) for p in prims]

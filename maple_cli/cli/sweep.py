@@ -10,8 +10,9 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from maple_cli.cli import common
 from maple_cli.cli.common import OK, RUNTIME_ERROR, emit_json, fail, stdout
-from maple_cli.spec.loader import SpecError
+from maple_cli.spec.errors import SpecError
 from maple_cli.sweep import BackendError, GridError, Options, describe, discover_specs, expand, plan
 from maple_cli.sweep import run as run_sweep
 
@@ -54,15 +55,21 @@ def sweep(
         fail([f"--backend '{backend}': choose local or ray"])
     if address and backend != "ray":
         fail(["--address joins a Ray cluster: add --backend ray"])
-    if workers < 0 or cpus_per_run <= 0 or gpus_per_run < 0:
-        fail(["--workers, --cpus-per-run and --gpus-per-run must be positive"])
-    if runs_dir.exists() and not runs_dir.is_dir():
-        fail([f"--runs-dir {runs_dir}: is a file; give a folder for the runs"])
+    if workers < 0 or not 0 < cpus_per_run < 1e6 or not 0 <= gpus_per_run < 1e6:
+        fail(["--workers, --cpus-per-run and --gpus-per-run must be positive and finite"])
+    common.require_output_folder("--runs-dir", runs_dir)
     try:
         paths = list(specs) if specs else discover_specs(Path("specs"))
+        _check_files(paths)
         grid = expand(paths, baselines, seeds, budget, sets)
     except (GridError, SpecError) as exc:
         fail(exc.errors)
+    too_big = sorted({i.seed for i in grid.items if i.seed > common.MAX_SEED})
+    if too_big:
+        fail([f"--seeds '{seeds}': seed {too_big[0]} is above {common.MAX_SEED}, the largest"])
+    common.require_output_folder(
+        "--runs-dir", runs_dir, *(runs_dir / i.run_dir for i in grid.items)
+    )
     n_workers = workers or max(1, int((os.cpu_count() or 1) // cpus_per_run))
     opts = Options(
         runs_dir=runs_dir,
@@ -102,6 +109,21 @@ def sweep(
             f"(log: {runs_dir / e['log']})"
         )
     raise typer.Exit(RUNTIME_ERROR if bad else OK)
+
+
+def _check_files(paths: list[Path]) -> None:
+    """Every spec file must pass `maple validate` as written, as for `maple run` (the grid's
+    merged specs are validated by `expand`)."""
+    errors: list[str] = []
+    for path in paths:
+        if not path.exists():
+            continue  # `expand` names every missing file at once
+        try:
+            common.load_checked(path)
+        except SpecError as exc:
+            errors.extend(exc.errors)
+    if errors:
+        raise SpecError(errors)
 
 
 def _print_listing(listing: dict) -> None:
