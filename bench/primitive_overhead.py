@@ -1,4 +1,7 @@
-"""Atomic steps per second through the primitive layer vs bare robosuite env.step (Lift).
+"""Atomic steps per second through the primitive layer vs the bare control step (Lift).
+
+The bare control step is the one the spec's `task.control_loop` gives the PAMDP (`--loop`:
+fast, the lean loop, by default; robosuite, robosuite's env.step).
 
 Both run in one process on the same robosuite env and the SAME physics: the layer's run
 records every robosuite action it sends, and the bare run replays those actions with plain
@@ -32,8 +35,8 @@ ROOT = Path(__file__).resolve().parents[1]
 def layer(env, index: int, steps: int, seed: int) -> tuple[float, float, list]:
     """Run PAMDP calls for about `steps` atomic steps: CPU time of the calls, CPU time inside
     robosuite's env.step during them, and the actions sent."""
-    rs, sent = env.env, []
-    step = rs.step
+    sent = []
+    step = env._env_step  # the control step the PAMDP calls (the spec's control loop)
     inner = [0.0]
 
     def recording(action):
@@ -43,7 +46,7 @@ def layer(env, index: int, steps: int, seed: int) -> tuple[float, float, list]:
         inner[0] += time.process_time() - t
         return out
 
-    rs.step = recording
+    env._env_step = recording
     rng = np.random.default_rng(seed)
     lo = -0.3 if index == 0 else -1.0
     elapsed, done, episode = 0.0, 0, 0
@@ -61,19 +64,19 @@ def layer(env, index: int, steps: int, seed: int) -> tuple[float, float, list]:
             elapsed += time.process_time() - t
             done += info["atomic_steps"]
     finally:
-        del rs.step
+        env._env_step = step
     return elapsed, inner[0], sent
 
 
 def bare(env, sent: list) -> tuple[float, int]:
-    rs = env.env
+    step = env._env_step
     elapsed, n = 0.0, 0
     for item in sent:
         if isinstance(item, tuple):
             env.reset(item[1])
             continue
         t = time.process_time()
-        rs.step(item)
+        step(item)
         elapsed += time.process_time() - t
         n += 1
     return elapsed, n
@@ -83,8 +86,11 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--steps", type=int, default=100)
     ap.add_argument("--blocks", type=int, default=16)
+    ap.add_argument("--loop", choices=["fast", "robosuite"], default="fast")
     args = ap.parse_args()
-    env = build_env(load_spec(ROOT / "specs/lift.yaml"))
+    env = build_env(
+        load_spec(ROOT / "specs/lift.yaml", overrides=[f"task.control_loop={args.loop}"])
+    )
     layer(env, 0, 50, 99)  # warm-up
     totals = {"atomic": [0.0, 0.0, 0.0, 0], "reach": [0.0, 0.0, 0.0, 0]}
     for b in range(args.blocks):
@@ -95,10 +101,15 @@ def main() -> None:
             totals[name][1] += t_inner
             totals[name][2] += t_bare
             totals[name][3] += n
-    result = {"task": "Lift", "steps_per_block": args.steps, "blocks": args.blocks}
+    result = {
+        "task": "Lift",
+        "control_loop": args.loop,
+        "steps_per_block": args.steps,
+        "blocks": args.blocks,
+    }
     lines = [
         "| path | CPU ms / atomic step through the layer | of which the layer's own work | "
-        "bare env.step, same actions | overhead (own work / bare step) | "
+        "bare control step, same actions | overhead (own work / bare step) | "
         "overhead (layer / bare, noisier) |",
         "|---|---|---|---|---|---|",
     ]
@@ -121,7 +132,8 @@ def main() -> None:
     result["clock"] = "process_time (CPU seconds of this process)"
     result["machine"] = platform.processor() or platform.machine()
     result["command"] = (
-        f"python bench/primitive_overhead.py --steps {args.steps} --blocks {args.blocks}"
+        f"python bench/primitive_overhead.py --steps {args.steps} --blocks {args.blocks} "
+        f"--loop {args.loop}"
     )
     out = ROOT / "bench/results"
     out.mkdir(parents=True, exist_ok=True)

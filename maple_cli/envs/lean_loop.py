@@ -45,13 +45,36 @@ from robosuite.utils.observables import NO_DELAY
 
 @numba.njit(cache=True)
 def _osc_torques(
-    mass, j_full, j_pos, j_ori, pos_err, ori_err, vel_pos_err, vel_ori_err,
-    kp, kd, bias, initial_joint, joint_pos, joint_vel, uncouple, low, high,
+    jacp, jacr, full_m, dof_ids, qpos_ids, qpos, qvel, qfrc_bias, base_vel_pos, base_vel_ori,
+    site_pos, site_mat, goal_pos, goal_ori, kp, kd, initial_joint, uncouple, low, high,
 ):  # fmt: skip
-    """The tail of robosuite's `OperationalSpaceController.run_controller` and of
-    `robot.control`'s clipping, in one compiled call (the same operations in the same
-    order, calling robosuite's own jitted `opspace_matrices` and `nullspace_torques`)."""
-    desired_force = np.multiply(pos_err, kp[0:3]) + np.multiply(vel_pos_err, kd[0:3])
+    """robosuite's `OperationalSpaceController.update` + `run_controller` (absolute world
+    goals) and `robot.control`'s clipping, in one compiled call: the same operations in the
+    same order on the same array layouts, calling robosuite's own jitted
+    `orientation_error`, `opspace_matrices` and `nullspace_torques`, so the torques are
+    bit-identical (checked by tests/test_lean_loop.py)."""
+    n = dof_ids.shape[0]
+    j_pos, j_ori, j_full = np.empty((3, n)), np.empty((3, n)), np.empty((6, n))
+    for r in range(3):
+        for c in range(n):
+            j_pos[r, c] = jacp[r, dof_ids[c]]
+            j_ori[r, c] = jacr[r, dof_ids[c]]
+    j_full[:3] = j_pos
+    j_full[3:] = j_ori
+    # robosuite's fancy-indexed block is Fortran-ordered; numba's inverse takes another
+    # LAPACK path for a C-ordered one (1e-14 apart), so build it Fortran-ordered too.
+    mass = np.empty((n, n)).T
+    bias, joint_pos, joint_vel = np.empty(n), np.empty(n), np.empty(n)
+    for r in range(n):
+        for c in range(n):
+            mass[r, c] = full_m[dof_ids[r], dof_ids[c]]
+        bias[r] = qfrc_bias[dof_ids[r]]
+        joint_pos[r] = qpos[qpos_ids[r]]
+        joint_vel[r] = qvel[dof_ids[r]]
+    vel_pos_err = -(np.dot(jacp, qvel) - base_vel_pos)
+    vel_ori_err = -(np.dot(jacr, qvel) - base_vel_ori)
+    ori_err = orientation_error(goal_ori, site_mat)
+    desired_force = np.multiply(goal_pos - site_pos, kp[0:3]) + np.multiply(vel_pos_err, kd[0:3])
     desired_torque = np.multiply(ori_err, kp[3:6]) + np.multiply(vel_ori_err, kd[3:6])
     lambda_full, lambda_pos, lambda_ori, nullspace = opspace_matrices(mass, j_full, j_pos, j_ori)
     if uncouple:
@@ -67,13 +90,6 @@ def _osc_torques(
 
 class LeanLoopUnsupported(ValueError):
     """The robosuite env's configuration is one the lean loop does not reproduce."""
-
-
-def _index(ids: list[int]) -> slice | np.ndarray:
-    """A slice for a contiguous run of ids (views, no copies), else an index array."""
-    if ids and list(ids) == list(range(ids[0], ids[0] + len(ids))):
-        return slice(ids[0], ids[0] + len(ids))
-    return np.asarray(ids, dtype=int)
 
 
 class LeanLoop:
@@ -97,24 +113,18 @@ class LeanLoop:
         m, arm = self.model, self.arm
         self.n_substeps = int(env.control_timestep / env.model_timestep)
         self.site = m.site(arm.ref_name).id
-        self.dofs = _index(arm.qvel_index)
-        self.dof_ids = np.asarray(arm.qvel_index, dtype=int)
-        self.qpos_ids = _index(arm.qpos_index)
-        self.act_ids = _index(robot._ref_actuators_indexes_dict["right"])
+        self.dof_ids = np.asarray(arm.qvel_index, dtype=np.int64)
+        self.qpos_ids = np.asarray(arm.qpos_index, dtype=np.int64)
+        self.act_ids = np.asarray(robot._ref_actuators_indexes_dict["right"], dtype=np.int64)
         ctrlrange = m.actuator_ctrlrange[robot._ref_actuators_indexes_dict["right"]]
         self.act_low = np.array(ctrlrange[:, 0])
         self.act_high = np.array(ctrlrange[:, 1])
         self.jacp = np.zeros((3, m.nv))
         self.jacr = np.zeros((3, m.nv))
-        n = len(arm.qvel_index)
-        self.j_pos, self.j_ori, self.j_full = np.zeros((3, n)), np.zeros((3, n)), np.zeros((6, n))
         self.full_m = np.zeros((m.nv, m.nv))
-        center = m.site(f"{arm.naming_prefix}{arm.part_name}_center").id
-        # robosuite subtracts the arm base's velocity; a base welded to the world body has an
-        # all-zero Jacobian, so its velocity is exactly zero and is not computed.
-        self.center = None if m.body_weldid[m.site_bodyid[center]] == 0 else center
-        self.center_jacp = np.zeros((3, m.nv))
-        self.center_jacr = np.zeros((3, m.nv))
+        # robosuite subtracts the arm base's velocity: for a base welded to the world body
+        # (check_supported) its Jacobian is all zeros, so that velocity is exactly zero.
+        self.base_vel_pos, self.base_vel_ori = np.zeros(3), np.zeros(3)
         self._bind_observables()
 
     def _bind_observables(self) -> None:
@@ -135,48 +145,16 @@ class LeanLoop:
 
     # -- the control step ------------------------------------------------------------------
     def arm_torques(self) -> np.ndarray:
-        """OSC_POSE torques for the arm from the current MuJoCo state (after mj_step1):
-        robosuite's `OperationalSpaceController.run_controller` for absolute world goals,
-        operation for operation (same functions, same array layouts), so the result is
-        bit-identical, clipped to the actuators' ranges as `robot.control` clips it."""
-        m, d, arm, dofs = self.model, self.data, self.arm, self.dofs
-        jacp, jacr, j_pos, j_ori, j_full = self.jacp, self.jacr, self.j_pos, self.j_ori, self.j_full
-        mujoco.mj_jacSite(m, d, jacp, jacr, self.site)
-        qvel = d.qvel
-        j_pos[:] = jacp[:, dofs]
-        j_ori[:] = jacr[:, dofs]
-        j_full[:3] = j_pos
-        j_full[3:] = j_ori
+        """The arm's OSC_POSE torques from the current MuJoCo state (after mj_step1)."""
+        m, d, arm = self.model, self.data, self.arm
+        mujoco.mj_jacSite(m, d, self.jacp, self.jacr, self.site)
         mujoco.mj_fullM(m, self.full_m, d.qM)
-        # robosuite's fancy indexing leaves the block Fortran-ordered; numba's inverse takes
-        # another LAPACK path for a C-ordered copy (1e-14 apart), so index the same way.
-        mass = self.full_m[self.dof_ids, :][:, self.dof_ids]
-
-        vel_pos_error = -np.dot(jacp, qvel)
-        vel_ori_error = -np.dot(jacr, qvel)
-        if self.center is not None:
-            mujoco.mj_jacSite(m, d, self.center_jacp, self.center_jacr, self.center)
-            vel_pos_error += np.dot(self.center_jacp, qvel)
-            vel_ori_error += np.dot(self.center_jacr, qvel)
         return _osc_torques(
-            mass,
-            j_full,
-            j_pos,
-            j_ori,
-            arm.goal_pos - d.site_xpos[self.site],
-            orientation_error(arm.goal_ori, d.site_xmat[self.site].reshape(3, 3)),
-            vel_pos_error,
-            vel_ori_error,
-            arm.kp,
-            arm.kd,
-            d.qfrc_bias[dofs],
-            arm.initial_joint,
-            d.qpos[self.qpos_ids],
-            qvel[dofs],
-            arm.uncoupling,
-            self.act_low,
-            self.act_high,
-        )
+            self.jacp, self.jacr, self.full_m, self.dof_ids, self.qpos_ids, d.qpos, d.qvel,
+            d.qfrc_bias, self.base_vel_pos, self.base_vel_ori, d.site_xpos[self.site],
+            d.site_xmat[self.site].reshape(3, 3), arm.goal_pos, arm.goal_ori, arm.kp, arm.kd,
+            arm.initial_joint, arm.uncoupling, self.act_low, self.act_high,
+        )  # fmt: skip
 
     def _sample_all(self, obs: list) -> None:
         """Each observable's `update` sampling branch (its sensor, corrupter and filter)."""
@@ -271,8 +249,12 @@ def check_supported(env) -> None:
         and (not isinstance(grip, SimpleGripController) or grip.interpolator is not None)
     ):
         why = "the gripper must be on robosuite's SimpleGripController without interpolator"
-    if why is None and not isinstance(robot, FixedBaseRobot):
-        why = "the robot's base must be fixed"
+    if why is None:
+        m = env.sim.model._model
+        arm = parts["right"]
+        base = m.site(f"{arm.naming_prefix}{arm.part_name}_center").id
+        if not isinstance(robot, FixedBaseRobot) or m.body_weldid[m.site_bodyid[base]] != 0:
+            why = "the robot's base must be fixed to the world"
     cls = type(env)
     if why is None and (
         cls.step is not MujocoEnv.step or cls._pre_action is not RobotEnv._pre_action

@@ -1,0 +1,267 @@
+"""Atomic steps per second through PrimitiveEnv with robosuite's control loop and the lean
+one, on all eight tasks, beside the raw physics rate that bounds them; plus what the lean
+loop must keep: the same plan outcome on seeds 0..N-1 and the largest qpos deviation.
+
+Per task, in one process and interleaved (the order of the two loops alternates from round
+to round, so load from other processes on a shared machine falls on both):
+- `atomic`: rounds of random atomic calls (one control step per call: the layer's per-call
+  work on every step, the worst case), the same parameters and seeded resets for both;
+- `plan`: the task's scripted plan (specs/plans/<task>.yaml) on seeds 0..N-1, once per loop
+  per seed: its calls are multi-step primitives, as a trained policy's mostly are. Success,
+  task reward and the qpos of every atomic step are compared between the loops;
+- `physics`: the raw limit, `n_substeps x (mj_step1 + mj_step2)` per control step, timed
+  from the states the lean loop's atomic calls passed through (mj_setState, then the
+  substeps with the controls recorded there): no controller at all.
+
+Speeds are CPU seconds of this process (time.process_time) and wall seconds; the ratio is
+the median over rounds of (robosuite time / lean time) for the same work. Writes
+bench/results/env_speed.{json,md}.
+
+    .venv/bin/python bench/env_speed.py [--tasks lift ...] [--rounds 5] [--calls 60]
+        [--plan-seeds 20]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from maple_cli.envs import build_env
+from maple_cli.plans import load_plan, run_episode
+from maple_cli.spec.loader import load_spec
+
+ROOT = Path(__file__).resolve().parents[1]
+TASKS = [
+    "lift",
+    "stack",
+    "pick_place_can",
+    "door",
+    "nut_assembly",
+    "wipe",
+    "cleanup",
+    "peg_insertion",
+]
+LOOPS = ("robosuite", "fast")
+
+
+class Clock:
+    """CPU and wall seconds of a block."""
+
+    def __enter__(self):
+        self.cpu, self.wall = time.process_time(), time.perf_counter()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.cpu = time.process_time() - self.cpu
+        self.wall = time.perf_counter() - self.wall
+
+
+def atomic_round(env, calls: int, seed: int, states: list | None = None) -> tuple[Clock, int]:
+    """`calls` random atomic calls from a seeded reset (resets are not timed)."""
+    rng = np.random.default_rng(seed)
+    params = rng.uniform(-1, 1, (calls, env.max_param_dim))
+    env.reset(seed)
+    m, d = env.env.sim.model._model, env.env.sim.data._data
+    size = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_INTEGRATION)
+    steps, total = 0, Clock()
+    total.cpu = total.wall = 0.0
+    for k in range(calls):
+        if env.steps_used >= env.horizon:
+            env.reset(seed + 1000 + k)
+        if states is not None:  # the state this control step starts from (not timed)
+            s = np.empty(size)
+            mujoco.mj_getState(m, d, s, mujoco.mjtState.mjSTATE_INTEGRATION)
+            states.append(s)
+        with Clock() as c:
+            env.step(0, params[k])
+        total.cpu += c.cpu
+        total.wall += c.wall
+        steps += 1
+    return total, steps
+
+
+def physics_rate(env, states: list) -> tuple[float, float]:
+    """Control steps per CPU and wall second of bare physics from the recorded states."""
+    m, d = env.env.sim.model._model, env.env.sim.data._data
+    n = int(env.env.control_timestep / env.env.model_timestep)
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    cpu = wall = 0.0
+    for s in states:
+        mujoco.mj_setState(m, d, s, spec)
+        with Clock() as c:
+            for _ in range(n):
+                mujoco.mj_step1(m, d)
+                mujoco.mj_step2(m, d)
+        cpu += c.cpu
+        wall += c.wall
+    return len(states) / cpu, len(states) / wall
+
+
+def plan_episode(env, plan, seed: int) -> tuple[Clock, dict, np.ndarray]:
+    trace: list[np.ndarray] = []
+    env.on_atomic_step = lambda: trace.append(env.env.sim.data.qpos.copy())
+    try:
+        with Clock() as c:
+            res = run_episode(env, plan, seed=seed)
+    finally:
+        env.on_atomic_step = None
+    out = {"success": res.success, "task_reward": res.task_reward, "steps": res.atomic_steps}
+    return c, out, np.array(trace)
+
+
+def median_ratio(slow: list[float], fast: list[float]) -> float:
+    return statistics.median(s / f for s, f in zip(slow, fast, strict=True))
+
+
+def bench_task(task: str, rounds: int, calls: int, plan_seeds: int) -> dict:
+    envs = {
+        loop: build_env(
+            load_spec(ROOT / f"specs/{task}.yaml", overrides=[f"task.control_loop={loop}"])
+        )
+        for loop in LOOPS
+    }
+    for env in envs.values():  # warm-up: numba compiles on first use, caches fill
+        atomic_round(env, 10, 999)
+    cpu = {loop: [] for loop in LOOPS}
+    wall = {loop: [] for loop in LOOPS}
+    steps = 0
+    states: list = []
+    for r in range(rounds):
+        order = LOOPS if r % 2 == 0 else LOOPS[::-1]
+        for loop in order:
+            c, steps = atomic_round(
+                envs[loop], calls, seed=r, states=states if loop == "fast" else None
+            )
+            cpu[loop].append(c.cpu)
+            wall[loop].append(c.wall)
+    phys_cpu, phys_wall = physics_rate(envs["fast"], states)
+    row: dict = {"task": task, "atomic_calls_per_round": steps, "rounds": rounds}
+    for loop in LOOPS:
+        row[f"atomic_{loop}_steps_per_cpu_s"] = steps * rounds / sum(cpu[loop])
+        row[f"atomic_{loop}_steps_per_wall_s"] = steps * rounds / sum(wall[loop])
+    row["atomic_ratio_cpu"] = median_ratio(cpu["robosuite"], cpu["fast"])
+    row["atomic_ratio_wall"] = median_ratio(wall["robosuite"], wall["fast"])
+    row["physics_steps_per_cpu_s"] = phys_cpu
+    row["physics_steps_per_wall_s"] = phys_wall
+    row["atomic_fast_share_of_physics"] = row["atomic_fast_steps_per_cpu_s"] / phys_cpu
+
+    plans = {loop: load_plan(ROOT / f"specs/plans/{task}.yaml", envs[loop]) for loop in LOOPS}
+    pcpu = {loop: [] for loop in LOOPS}
+    psteps = {loop: 0 for loop in LOOPS}
+    outcome = {loop: [] for loop in LOOPS}
+    max_dev, differing = 0.0, []
+    for seed in range(plan_seeds):
+        order = LOOPS if seed % 2 == 0 else LOOPS[::-1]
+        traces = {}
+        for loop in order:
+            c, out, trace = plan_episode(envs[loop], plans[loop], seed)
+            pcpu[loop].append(c.cpu)
+            psteps[loop] += out["steps"]
+            outcome[loop].append(out)
+            traces[loop] = trace
+        a, b = traces["robosuite"], traces["fast"]
+        if a.shape != b.shape:
+            differing.append(seed)
+            continue
+        max_dev = max(max_dev, float(np.max(np.abs(a - b))) if a.size else 0.0)
+        if outcome["robosuite"][-1] != outcome["fast"][-1]:
+            differing.append(seed)
+    if plan_seeds:
+        for loop in LOOPS:
+            row[f"plan_{loop}_steps_per_cpu_s"] = psteps[loop] / sum(pcpu[loop])
+            row[f"plan_{loop}_success"] = sum(o["success"] for o in outcome[loop]) / plan_seeds
+        row["plan_ratio_cpu"] = median_ratio(
+            [t / o["steps"] for t, o in zip(pcpu["robosuite"], outcome["robosuite"], strict=True)],
+            [t / o["steps"] for t, o in zip(pcpu["fast"], outcome["fast"], strict=True)],
+        )
+        row["plan_fast_share_of_physics"] = row["plan_fast_steps_per_cpu_s"] / phys_cpu
+        row["plan_seeds"] = plan_seeds
+        row["plan_max_qpos_deviation"] = max_dev
+        row["plan_seeds_differing"] = differing
+    for env in envs.values():
+        env.close()
+    return row
+
+
+def table(rows: dict) -> list[str]:
+    lines = [
+        "| task | atomic calls: robosuite / lean (steps/s) | ratio | plan calls: robosuite / "
+        "lean (steps/s) | ratio | physics limit (steps/s) | lean's share of it (atomic / "
+        "plan) | plan success robosuite / lean (seeds) | largest qpos deviation |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for task in TASKS:
+        if task not in rows:
+            continue
+        r = rows[task]
+        plan = (
+            f"{r['plan_robosuite_steps_per_cpu_s']:.0f} / {r['plan_fast_steps_per_cpu_s']:.0f} | "
+            f"{r['plan_ratio_cpu']:.2f}x"
+            if "plan_ratio_cpu" in r
+            else "- | -"
+        )
+        share = f"{r['atomic_fast_share_of_physics']:.0%}"
+        if "plan_fast_share_of_physics" in r:
+            share += f" / {r['plan_fast_share_of_physics']:.0%}"
+        success = (
+            f"{r['plan_robosuite_success']:.0%} / {r['plan_fast_success']:.0%} "
+            f"({r['plan_seeds']}; differing: {r['plan_seeds_differing'] or 'none'})"
+            if "plan_seeds" in r
+            else "-"
+        )
+        dev = f"{r['plan_max_qpos_deviation']:.1g}" if "plan_seeds" in r else "-"
+        lines.append(
+            f"| {task} | {r['atomic_robosuite_steps_per_cpu_s']:.0f} / "
+            f"{r['atomic_fast_steps_per_cpu_s']:.0f} | {r['atomic_ratio_cpu']:.2f}x | {plan} | "
+            f"{r['physics_steps_per_cpu_s']:.0f} | {share} | {success} | {dev} |"
+        )
+    return lines
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--tasks", nargs="*", default=TASKS, choices=TASKS)
+    ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--calls", type=int, default=60)
+    ap.add_argument("--plan-seeds", type=int, default=20)
+    ap.add_argument("--out", default="env_speed", help="file stem under bench/results/")
+    args = ap.parse_args()
+    out = ROOT / "bench/results"
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / f"{args.out}.json"
+    saved = json.loads(path.read_text()) if path.exists() else {}
+    rows = saved.get("tasks", {})
+    for task in args.tasks:
+        load = os.getloadavg()[0]
+        rows[task] = bench_task(task, args.rounds, args.calls, args.plan_seeds)
+        rows[task]["load_avg_1min_before"] = load
+        print(task, json.dumps(rows[task]), flush=True)
+        meta = {
+            "clock": "process_time (CPU seconds of this process); wall rates in the JSON",
+            "machine": platform.processor() or platform.machine(),
+            "cores": os.cpu_count(),
+            "command": "python bench/env_speed.py "
+            + " ".join(
+                [
+                    f"--rounds {args.rounds}",
+                    f"--calls {args.calls}",
+                    f"--plan-seeds {args.plan_seeds}",
+                ]
+            ),  # fmt: skip
+        }
+        path.write_text(json.dumps({**meta, "tasks": rows}, indent=2) + "\n")
+    lines = table(rows)
+    (out / f"{args.out}.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
