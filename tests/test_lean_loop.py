@@ -44,13 +44,15 @@ def pair(request):
     b.close()
 
 
-def test_torques_match_robosuite_at_every_substep(pair) -> None:
-    """Driven by robosuite's loop, before each substep's mj_step2 the lean OSC computes the
-    torques from the very state robosuite's controllers saw; substep 0 (the policy step)
-    runs robosuite's own code in both loops."""
-    task, env, _ = pair
-    env.reset(11)
+def largest_torque_difference(env, calls: int, seed: int, retune=None) -> tuple[float, int]:
+    """Drive `env` (robosuite's loop) for `calls` random atomic calls; before each substep's
+    mj_step2 the lean OSC computes the torques from the very state robosuite's controllers
+    saw. Substep 0 (the policy step) runs robosuite's own code in both loops, so it is
+    skipped. `retune(controller)` changes robosuite's controller after the reset."""
+    env.reset(seed)
     lean = LeanLoop(env.env)
+    if retune is not None:  # after the lean loop is bound: it must read, not copy
+        retune(env.env.robots[0].part_controllers["right"])
     sim = env.env.sim
     step2 = sim.step2
     worst, checked, substep = 0.0, 0, [0]
@@ -68,13 +70,40 @@ def test_torques_match_robosuite_at_every_substep(pair) -> None:
 
     sim.step2 = checked_step2
     try:
-        rng = np.random.default_rng(5)
-        for _ in range(30):
+        rng = np.random.default_rng(seed)
+        for _ in range(calls):
             env.step(0, rng.uniform(-1, 1, env.max_param_dim))
     finally:
         sim.step2 = step2
-    assert checked == 30 * (lean.n_substeps - 1)
+    assert checked == calls * (lean.n_substeps - 1)
+    return worst, checked
+
+
+def test_torques_match_robosuite_at_every_substep(pair) -> None:
+    task, env, _ = pair
+    worst, _ = largest_torque_difference(env, 30, seed=11)
     assert worst <= 1e-9, f"{task}: largest relative torque difference {worst:.3g}"
+
+
+def test_gains_and_coupling_are_read_from_robosuites_controller() -> None:
+    """Another kp, damping and coupled position/orientation on robosuite's controller: the
+    lean loop follows (it reads them; nothing is copied at build time)."""
+
+    def retune(arm) -> None:
+        arm.kp = arm.kp * np.array([0.5, 0.7, 0.9, 1.1, 1.3, 1.5])
+        arm.kd = 2 * np.sqrt(arm.kp) * 0.8
+        arm.uncoupling = False
+
+    env = env_for("lift", "robosuite")
+    try:
+        largest_torque_difference(env, 10, seed=3)
+        default_qpos = env.env.sim.data.qpos.copy()
+        worst, _ = largest_torque_difference(env, 10, seed=3, retune=retune)
+        assert worst <= 1e-9
+        # the retuned controller really acts otherwise
+        assert np.max(np.abs(env.env.sim.data.qpos - default_qpos)) > 1e-3
+    finally:
+        env.close()
 
 
 def test_random_atomic_actions_keep_states_together(pair) -> None:
