@@ -331,7 +331,7 @@ class Runner:
         build_error: Exception | None = None
         if self.env is None:
             from maple_cli.envs import build_env
-            from maple_cli.spec.loader import SpecError
+            from maple_cli.spec import SpecError
 
             try:
                 self.env = build_env(self.spec)

@@ -36,8 +36,8 @@ GRID = [LIFT, STACK, "--baselines", "maple,atomic", "--seeds", "0-1", "--workers
 KEYS = {f"{t}/{b}/seed_{s}" for t in ("lift", "stack") for b in ("maple", "atomic") for s in (0, 1)}
 
 
-def sweep(*args: str, timeout: float = 400) -> subprocess.CompletedProcess:
-    env = {**os.environ, "MUJOCO_GL": "egl", "COLUMNS": "200"}
+def sweep(*args: str, timeout: float = 400, **env_vars: str) -> subprocess.CompletedProcess:
+    env = {**os.environ, "MUJOCO_GL": "egl", "COLUMNS": "200", **env_vars}
     return subprocess.run(
         [sys.executable, "-m", "maple_cli", "sweep", *args],
         cwd=ROOT, capture_output=True, text=True, timeout=timeout, env=env,
@@ -156,18 +156,32 @@ def test_local_sweep_then_skips_finished_then_resumes_killed(tmp_path: Path) -> 
     assert "--resume" in (runs / manifest(runs)[key]["log"]).read_text()
 
 
+BROKEN_TASK = """
+from maple_cli.envs.tasks import MapleLift
+
+
+class BrokenLift(MapleLift):
+    def _load_model(self):
+        raise RuntimeError("BrokenLift cannot build its model")
+"""
+
+
 def test_failing_run_does_not_stop_the_others(tmp_path: Path) -> None:
+    """A spec that validates (the task exists) but whose run crashes while building it."""
+    (tmp_path / "broken_task.py").write_text(BROKEN_TASK)
     broken = tmp_path / "broken.yaml"
-    broken.write_text(f"extends: {LIFT}\nname: broken\ntask: {{env: NoSuchTask}}\n")
+    broken.write_text(
+        f"extends: {LIFT}\nname: broken\ntask: {{env: BrokenLift, module: broken_task}}\n"
+    )
     runs = tmp_path / "runs"
     res = sweep(str(broken), LIFT, "--baselines", "maple", "--seeds", "0", "--workers", "2",
-                "--runs-dir", str(runs), *TINY)  # fmt: skip
-    assert res.returncode == 1
+                "--runs-dir", str(runs), *TINY, PYTHONPATH=str(tmp_path))  # fmt: skip
+    assert res.returncode == 1, res.stderr
     m = manifest(runs)
     assert m["lift/maple/seed_0"]["state"] == "done"
     bad = m["broken/maple/seed_0"]
     assert bad["state"] == "failed" and bad["returncode"] not in (0, None) and bad["error"]
-    assert "NoSuchTask" in bad["error"], bad["error"]
+    assert "BrokenLift cannot build its model" in bad["error"], bad["error"]
     log = runs / bad["log"]
     assert log.is_file()
     line = next(ln for ln in res.stderr.splitlines() if ln.startswith("not finished"))
