@@ -25,6 +25,8 @@ import sys
 import time
 from pathlib import Path
 
+from maple_cli.run_folder import run_key
+
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "bench" / "results" / "learn_lift"
 BASELINES = ("maple", "atomic")
@@ -55,7 +57,7 @@ def summarise(
     curves = {}
     status = {}
     for b in baselines:
-        folder = runs / spec_name / b / f"seed_{seed}"
+        folder = runs / run_key(spec_name, b, seed)
         curves[b] = [
             {k: r[k] for k in ("epoch", "atomic_steps", "wall_s", "success_rate", "reward_norm")}
             for r in rows(folder)
@@ -146,10 +148,9 @@ def main() -> int:
     spec_name = "lift"
     launch = tuple(dict.fromkeys(args.baselines))
     # The summary shows every baseline with a run folder, so a one-baseline run adds to it.
-    seed_dir = f"seed_{args.seed}"
     baselines = tuple(
         b for b in BASELINES
-        if b in launch or (args.runs_dir / spec_name / b / seed_dir).is_dir()
+        if b in launch or (args.runs_dir / run_key(spec_name, b, args.seed)).is_dir()
     )  # fmt: skip
     if args.plot_only:
         write(
@@ -163,7 +164,7 @@ def main() -> int:
         cmd = [sys.executable, "-m", "maple_cli", "run", "specs/lift.yaml", "--baseline", b,
                "--budget", args.budget, "--seed", str(args.seed), "--runs-dir",
                str(args.runs_dir), "--threads", "1"]  # fmt: skip
-        folder = args.runs_dir / spec_name / b / seed_dir
+        folder = args.runs_dir / run_key(spec_name, b, args.seed)
         if folder.is_dir() and any(folder.iterdir()):
             cmd.append("--resume")  # started earlier: continue it
         for s in args.sets:
