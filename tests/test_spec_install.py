@@ -9,6 +9,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 PROBE = """
@@ -58,11 +60,17 @@ def test_shipped_yaml_is_found_in_a_wheel_layout(tmp_path: Path) -> None:
     assert got["epochs"] == 1  # the smoke budget, from the packaged budgets.yaml
 
 
-def test_the_checkout_is_the_fallback() -> None:
-    from maple_cli.spec.loader import PRIMITIVES_DIR, SPECS_DIR
+def test_package_data_first_then_the_checkout(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from maple_cli.spec import loader
 
-    assert (ROOT / "maple_cli" / "data").exists() is False
-    assert (SPECS_DIR, PRIMITIVES_DIR) == (ROOT / "specs", ROOT / "primitives")
+    monkeypatch.setattr(loader, "PACKAGE_DATA", tmp_path / "data")
+    monkeypatch.setattr(loader, "PROJECT_ROOT", tmp_path / "checkout")
+    assert loader.shipped_dir("specs") == tmp_path / "checkout" / "specs"
+    (tmp_path / "data" / "specs").mkdir(parents=True)
+    assert loader.shipped_dir("specs") == tmp_path / "data" / "specs"
+    assert loader.shipped_dir("primitives") == tmp_path / "checkout" / "primitives"
 
 
 def test_extends_falls_back_to_the_shipped_specs(tmp_path: Path) -> None:

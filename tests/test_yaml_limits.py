@@ -130,17 +130,19 @@ def test_limit_messages_say_what_and_where(tmp_path: Path) -> None:
     exc, _ = timed_error(lambda: read_yaml(bad))
     # a4 = 9**5 = 59,049 values; a5 adds 9 of them, crossing 100,000 at its second alias
     assert re.match(
-        rf"{bad}:6:\d+: alias \*a4 makes the file hold more than 100,000", exc.errors[0]
+        rf"{bad}:6:10: a5\.0: alias \*a4 makes the file hold more than 100,000", exc.errors[0]
     )
     bad.write_text("top:\n  x: &r [1, *r]\n")
     exc, _ = timed_error(lambda: read_yaml(bad))
     assert exc.errors == [
-        f"{bad}:2:13: alias *r refers to the value that contains it (a recursive structure); "
-        "remove it"
+        f"{bad}:2:13: top.x.1: alias *r refers to the value that contains it "
+        "(a recursive structure); remove it"
     ]
     bad.write_text("x: " + "[" * (MAX_DEPTH + 1) + "]" * (MAX_DEPTH + 1) + "\n")
     exc, _ = timed_error(lambda: read_yaml(bad))
-    assert exc.errors[0].startswith(f"{bad}:1:{3 + MAX_DEPTH}: nesting deeper than {MAX_DEPTH}")
+    assert exc.errors[0].startswith(
+        f"{bad}:1:{3 + MAX_DEPTH}: x{'.0' * (MAX_DEPTH - 1)}: nesting deeper than {MAX_DEPTH}"
+    )
 
 
 def test_within_the_limits_aliases_expand_with_marks(tmp_path: Path) -> None:
@@ -181,16 +183,22 @@ def test_files_that_are_too_big_or_not_files(tmp_path: Path) -> None:
     ("text", "expected"),
     [
         ("<<: {horizon: 5}\n", "2:3: task: merge keys (<<) are not supported"),
-        ("env: !foo Lift\n", "2:8: tag !foo is not supported"),
-        ("kwargs: !foo {a: 1}\n", "2:11: tag !foo is not supported"),
-        ("kwargs: !!set {a}\n", "2:11: tag !!set is not supported"),
+        ("env: !foo Lift\n", "2:8: task.env: tag !foo is not supported"),
+        ("kwargs: !foo {a: 1}\n", "2:11: task.kwargs: tag !foo is not supported"),
+        ("kwargs: !!set {a}\n", "2:11: task.kwargs: tag !!set is not supported"),
         ("!!int 5: x\n", "2:3: task: a key with tag !!int"),
-        ("kwargs: {a: *nowhere}\n", "2:15: alias *nowhere has no anchor &nowhere before it"),
-        ("kwargs: {a: &x 1, b: &x 2}\n", "2:24: anchor &x is already defined"),
-        ("kwargs: {a: 2024-02-30}\n", "2:15: '2024-02-30' cannot be read as !!timestamp"),
-        ("kwargs: {a: !!int abc}\n", "2:15: 'abc' cannot be read as !!int"),
+        (
+            "kwargs: {a: *nowhere}\n",
+            "2:15: task.kwargs.a: alias *nowhere has no anchor &nowhere before it",
+        ),
+        ("kwargs: {a: &x 1, b: &x 2}\n", "2:24: task.kwargs.b: anchor &x is already defined"),
+        (
+            "kwargs: {a: 2024-02-30}\n",
+            "2:15: task.kwargs.a: '2024-02-30' cannot be read as !!timestamp",
+        ),
+        ("kwargs: {a: !!int abc}\n", "2:15: task.kwargs.a: 'abc' cannot be read as !!int"),
         ("kwargs: {[a]: 1}\n", "2:12: task.kwargs: a key is a mapping or list"),
-        ("env: Lift\n---\nx: 1\n", "3:1: a second YAML document"),
+        ("env: Lift\n---\nx: 1\n", "3:1: (root): a second YAML document"),
         ("env: 'a\x00'\n", "2:10: yaml: character #x0000 is not allowed"),
     ],
 )

@@ -50,11 +50,17 @@ _LOADER: Any = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
 class YamlProblem(Exception):
-    """A problem at a place in the text: 0-based line and column, and a one-line message."""
+    """A problem at a place in the text: 0-based line and column, a one-line message and,
+    where the problem is in a value, the dotted path of that value (`field`)."""
 
-    def __init__(self, line: int, col: int, message: str):
-        self.line, self.col, self.message = line, col, message
-        super().__init__(f"{line + 1}:{col + 1}: {message}")
+    def __init__(self, line: int, col: int, message: str, field: str | None = None):
+        self.line, self.col, self.message, self.field = line, col, message, field
+        super().__init__(f"{line + 1}:{col + 1}: {self.text}")
+
+    @property
+    def text(self) -> str:
+        """`field: message`, or the message alone when no value is concerned."""
+        return f"{self.field}: {self.message}" if self.field else self.message
 
 
 @dataclass
@@ -170,14 +176,15 @@ class _Builder:
         where = _dotted(top.path)
         if not isinstance(event, yaml.ScalarEvent):
             kind = "an alias" if isinstance(event, yaml.AliasEvent) else "a mapping or list"
-            raise YamlProblem(m.line, m.column, f"{where}: a key is {kind}; keys must be names")
+            raise YamlProblem(m.line, m.column, f"a key is {kind}; keys must be names", where)
         if event.anchor is not None:
-            raise YamlProblem(m.line, m.column, f"{where}: an anchor on a key; remove it")
+            raise YamlProblem(m.line, m.column, "an anchor on a key; remove it", where)
         if event.tag not in (None, "!", _TAG + "str"):
             raise YamlProblem(
                 m.line,
                 m.column,
-                f"{where}: a key with tag {_tag(event.tag)}; keys are names, remove it",
+                f"a key with tag {_tag(event.tag)}; keys are names, remove it",
+                where,
             )
         key = event.value
         if event.tag is None and event.implicit[0]:
@@ -186,12 +193,13 @@ class _Builder:
                 raise YamlProblem(
                     m.line,
                     m.column,
-                    f"{where}: merge keys (<<) are not supported; write the keys out, or use "
+                    "merge keys (<<) are not supported; write the keys out, or use "
                     "`extends:` to inherit a file",
+                    where,
                 )
         path = (*top.path, key)
         if key in top.value:
-            raise YamlProblem(m.line, m.column, f"{_dotted(path)}: duplicate key")
+            raise YamlProblem(m.line, m.column, "duplicate key", _dotted(path))
         self._count(1, m, f"key {_short(key)}")
         top.key = key
         self.marks.append((path, self._mark(m)))
@@ -236,8 +244,26 @@ class _Builder:
                 f"anchor &{name} is already defined (line {line}); give each anchor its own name",
             )
 
+    def _next_path(self) -> str:
+        """The dotted path of the value the next event places."""
+        if not self.stack:
+            return "(root)"
+        top = self.stack[-1]
+        if isinstance(top.value, list):
+            return _dotted((*top.path, len(top.value)))
+        return _dotted(top.path if top.key is None else (*top.path, top.key))
+
     # ------------------------------------------------------------------ events
     def feed(self, event: Any) -> None:
+        """Take one parser event; a problem in a value names the value's path."""
+        try:
+            self._feed(event)
+        except YamlProblem as problem:
+            if problem.field is None:
+                problem.field = self._next_path()
+            raise
+
+    def _feed(self, event: Any) -> None:
         m = event.start_mark
         if isinstance(event, yaml.DocumentStartEvent) and self.done:
             raise YamlProblem(
@@ -398,7 +424,7 @@ def read_yaml(path: Path) -> Located:
     try:
         data, marks, root = parse_yaml(text, file)
     except YamlProblem as exc:
-        raise SpecError([f"{file}:{exc.line + 1}:{exc.col + 1}: {exc.message}"]) from None
+        raise SpecError([f"{file}:{exc.line + 1}:{exc.col + 1}: {exc.text}"]) from None
     if root is None or data is None:
         raise SpecError([f"{file}:1:1: (root): the file is empty; it needs a YAML mapping"])
     if not isinstance(data, dict):
