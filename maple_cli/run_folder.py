@@ -34,6 +34,7 @@ if TYPE_CHECKING:
 
 CHECKPOINT = Path("checkpoints") / "latest.pt"
 RUN_JSON = "run.json"
+SPEC_YAML = "spec.yaml"
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -186,7 +187,8 @@ def read_info(folder: Path) -> dict[str, Any] | None:
 def check_folder(folder: Path, resume: bool) -> str:
     """Whether `maple run` may use the folder: 'fresh', 'resume' or 'done'; raises
     RunFolderError when it must not (a started run without --resume, --resume with no
-    run, a run whose process still runs, a damaged run.json)."""
+    run, a run whose process still runs, a damaged run.json, a started run without its
+    spec.yaml)."""
     folder = Path(folder)
     st = folder_state(folder)
     if st.state in ("absent", "partial"):
@@ -213,6 +215,9 @@ def check_folder(folder: Path, resume: bool) -> str:
     pid = info.get("pid")
     if st.state == "running" and pid != os.getpid():
         raise RunFolderError(f"{folder}: process {pid} is still running this run; stop it first")
+    if not (folder / SPEC_YAML).is_file():
+        # the runner writes spec.yaml before run.json: without it the resumed spec is unchecked
+        raise damaged(folder / SPEC_YAML, "missing")
     return "done" if st.state == "done" else "resume"
 
 

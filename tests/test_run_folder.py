@@ -111,6 +111,7 @@ def test_runner_sweep_and_report_read_the_same_states(tmp_path: Path, dead_pid: 
     root = tmp_path / "runs"
     for state, doc in docs.items():
         folder = folder_with(root, doc, rf.run_key("lift", state, 0))
+        (folder / "spec.yaml").write_text("name: lift\n")
         check, sweep_state, report_state = want[state]
         if check is rf.RunFolderError:
             with pytest.raises(rf.RunFolderError, match="run.json: damaged"):
@@ -138,7 +139,16 @@ def test_a_live_run_of_another_process_is_refused(tmp_path: Path) -> None:
     finally:
         p.kill()
         p.wait()
+    (folder / "spec.yaml").write_text("name: lift\n")
     assert rf.check_folder(folder, resume=True) == "resume"  # killed now: resumable
+
+
+def test_a_started_run_without_its_spec_is_not_resumed(tmp_path: Path) -> None:
+    """run.json is written after spec.yaml: a run without it was tampered with, and its
+    spec could not be compared with the one asked for."""
+    folder = folder_with(tmp_path, {"status": "stopped"})
+    with pytest.raises(rf.RunFolderError, match=r"spec\.yaml: damaged \(missing\)"):
+        rf.check_folder(folder, resume=True)
 
 
 def test_fresh_folders(tmp_path: Path) -> None:
