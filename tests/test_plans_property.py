@@ -142,16 +142,17 @@ def check(path: Path, env) -> Plan | None:
     return plan
 
 
-PROPERTY = settings(
-    max_examples=50,
-    deadline=3000,
-    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
-)
+def property_test(fn):
+    """50 examples, each within a 3 s deadline; a hang fails the test after 120 s."""
+    bounded = settings(
+        max_examples=50,
+        deadline=3000,
+        suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+    )
+    return pytest.mark.timeout(120)(bounded(given(data=st.data())(fn)))
 
 
-@pytest.mark.timeout(120)
-@PROPERTY
-@given(data=st.data())
+@property_test
 def test_mutated_plans_load_or_fail_located(world, data) -> None:
     envs, texts, tmp = world
     task = data.draw(st.sampled_from(TASKS), label="task")
@@ -167,13 +168,10 @@ def test_mutated_plans_load_or_fail_located(world, data) -> None:
     check(path, envs[task])
 
 
-@pytest.mark.timeout(120)
-@PROPERTY
-@given(data=st.data())
+@property_test
 def test_cut_or_spliced_plan_text_loads_or_fails_located(world, data) -> None:
     envs, texts, tmp = world
-    task = data.draw(st.sampled_from(TASKS), label="task")
-    text = texts[task]
+    task, text = data.draw(st.sampled_from(sorted(texts.items())), label="plan")
     at = data.draw(st.integers(0, len(text)), label="at")
     how = data.draw(st.sampled_from(["truncate", "splice"]), label="how")
     if how == "truncate":
