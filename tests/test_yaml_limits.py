@@ -130,7 +130,7 @@ def test_limit_messages_say_what_and_where(tmp_path: Path) -> None:
     exc, _ = timed_error(lambda: read_yaml(bad))
     # a4 = 9**5 = 59,049 values; a5 adds 9 of them, crossing 100,000 at its second alias
     assert re.match(
-        rf"{bad}:6:10: a5\.0: alias \*a4 makes the file hold more than 100,000", exc.errors[0]
+        rf"{bad}:6:10: a5\.0: alias \*a4 makes the YAML hold more than 100,000", exc.errors[0]
     )
     bad.write_text("top:\n  x: &r [1, *r]\n")
     exc, _ = timed_error(lambda: read_yaml(bad))
@@ -316,3 +316,21 @@ def test_a_control_character_after_non_ascii_text_is_located_by_character(
     with pytest.raises(SpecError) as info:
         read_yaml(bad)
     assert info.value.errors == [f"{bad}:2:5: yaml: character #x0007 is not allowed in YAML text"]
+
+
+def test_a_long_chain_of_parents_is_an_error_not_a_recursion(tmp_path: Path) -> None:
+    """Each parent is read in a nested call: the chain is bounded (MAX_PARENTS)."""
+    from maple_cli.spec.loader import MAX_PARENTS
+
+    (tmp_path / "p0.yaml").write_text(f"extends: {LIFT}\n")
+    for i in range(1, 400):
+        (tmp_path / f"p{i}.yaml").write_text(f"extends: p{i - 1}.yaml\n")
+    # p{n} -> ... -> p0 -> lift.yaml -> defaults.yaml: n + 3 files, n + 2 parents
+    spec = load_spec(tmp_path / f"p{MAX_PARENTS - 2}.yaml")
+    assert spec.task.env == "Lift"
+    timed_error(lambda: load_spec(tmp_path / f"p{MAX_PARENTS - 1}.yaml"))
+    exc, seconds = timed_error(lambda: load_spec(tmp_path / "p399.yaml"))
+    assert exc.errors[0].endswith(
+        f"extends: more than {MAX_PARENTS} parents in a chain; shorten it"
+    )
+    assert LOCATED.match(exc.errors[0]) and seconds < 2.0

@@ -51,6 +51,8 @@ def shipped_dir(name: str) -> Path:
 
 SPECS_DIR = shipped_dir("specs")
 PRIMITIVES_DIR = shipped_dir("primitives")
+MAX_PARENTS = 32
+"""Longest `extends:` chain (the shipped specs use one parent)."""
 LOADER_KEYS = ("extends", "abstract")
 """Top-level keys the loader consumes: `extends: parent.yaml`; `abstract: true` marks a
 file of shared defaults that is validated section by section but never run."""
@@ -91,6 +93,10 @@ def _resolve_extends(path: Path, stack: tuple[Path, ...] = ()) -> Located:
     if key in stack:
         chain = " -> ".join(p.name for p in (*stack, key))
         raise SpecError([f"{path}:1:1: extends: cycle of parents ({chain}); remove one `extends`"])
+    if len(stack) > MAX_PARENTS:
+        raise SpecError(
+            [f"{path}:1:1: extends: more than {MAX_PARENTS} parents in a chain; shorten it"]
+        )
     own = read_yaml(path)
     parent = own.data.get("extends")
     if parent is None:

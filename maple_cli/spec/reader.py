@@ -127,7 +127,7 @@ class _Builder:
             raise YamlProblem(
                 m.line,
                 m.column,
-                f"{what} makes the file hold more than {MAX_NODES:,} values (aliases counted "
+                f"{what} makes the YAML hold more than {MAX_NODES:,} values (aliases counted "
                 f"as what they expand to); write less, or fewer nested aliases",
             )
 
