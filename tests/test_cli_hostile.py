@@ -4,6 +4,7 @@ what `maple validate` rejects, every command rejects, whatever budget or baselin
 
 from __future__ import annotations
 
+import json
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -213,3 +214,13 @@ def test_hostile_files_exit_2_in_one_line(tmp_path: Path, command: str, kind: st
         line = one_error(r, needle, many=many)
         assert str(path) in line
     assert not runs.exists()
+
+
+def test_a_spec_named_twice_is_swept_once(tmp_path: Path) -> None:
+    """Two jobs on one run folder would race; the same file under two names is one spec."""
+    r = maple(
+        "sweep", LIFT, LIFT, str(Path(LIFT).parent / "." / "lift.yaml"), "--dry-run",
+        "--baselines", "maple", "--runs-dir", str(tmp_path), "--json",
+    )  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert [g["key"] for g in json.loads(r.stdout)["grid"]] == ["lift/maple/seed_0"]

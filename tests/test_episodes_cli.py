@@ -80,3 +80,10 @@ def test_bad_input(tmp_path: Path, cli: typer.Typer) -> None:
     r = CliRunner().invoke(cli, ["episodes", str(tmp_path)])
     assert r.exit_code == 2 and "no episode logs" in r.stderr
     assert "Traceback" not in r.output
+
+
+def test_a_file_for_the_run_folder_says_so(tmp_path: Path, cli: typer.Typer) -> None:
+    (tmp_path / "run").write_text("")
+    r = CliRunner().invoke(cli, ["episodes", str(tmp_path / "run")])
+    assert r.exit_code == 2 and "is a file, not a folder" in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1

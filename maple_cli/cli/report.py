@@ -114,7 +114,8 @@ def episodes(
     from maple_cli.report.compositionality import show
 
     if not run.is_dir():
-        fail([f"{run}: no such folder; pass a run folder like runs/lift/maple/seed_0"])
+        what = "is a file, not a folder" if run.exists() else "no such folder"
+        fail([f"{run}: {what}; pass a run folder like runs/lift/maple/seed_0"])
     if not any(episodes_dir(run).glob("segment_*.mcap")):
         fail([f"{run}: no episode logs (episodes/segment_*.mcap); was logging.mcap off?"])
     got = read_episodes(run, modes=("eval",) if eval_only else MODES)

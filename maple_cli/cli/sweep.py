@@ -60,6 +60,7 @@ def sweep(
     common.require_output_folder("--runs-dir", runs_dir)
     try:
         paths = list(specs) if specs else discover_specs(Path("specs"))
+        paths = list({p.resolve(): p for p in reversed(paths)}.values())[::-1]  # each spec once
         _check_files(paths)
         grid = expand(paths, baselines, seeds, budget, sets)
     except (GridError, SpecError) as exc:
