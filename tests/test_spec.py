@@ -10,7 +10,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from maple_cli.spec.loader import SpecError, load_library, load_spec, resolve_spec
+from maple_cli.spec import SpecError
+from maple_cli.spec.loader import load_library, load_spec, resolve_spec
 from maple_cli.spec.schema import ExperimentSpec
 
 ROOT = Path(__file__).resolve().parents[1]

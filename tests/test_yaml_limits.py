@@ -16,8 +16,8 @@ from pathlib import Path
 import pytest
 
 from maple_cli.spec import SpecError
-from maple_cli.spec.loader import load_primitive, load_spec, read_yaml, resolve_spec, validate_file
-from maple_cli.spec.reader import MAX_DEPTH, MAX_FILE_BYTES, MAX_NODES
+from maple_cli.spec.loader import load_primitive, load_spec, resolve_spec, validate_file
+from maple_cli.spec.reader import MAX_DEPTH, MAX_FILE_BYTES, MAX_NODES, read_yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 LIFT = ROOT / "specs" / "lift.yaml"
