@@ -30,7 +30,7 @@ from pydantic import BaseModel, ValidationError
 
 from maple_cli.spec.errors import Mark, SpecError
 from maple_cli.spec.primitive import PrimitiveSpec
-from maple_cli.spec.reader import Located, Path_, YamlProblem, parse_yaml, read_yaml
+from maple_cli.spec.reader import Located, Path_, YamlProblem, dotted, parse_yaml, read_yaml
 from maple_cli.spec.schema import BaselinesFile, BudgetsFile, ExperimentSpec
 
 # Mark, SpecError (maple_cli.spec.errors), Located and read_yaml (maple_cli.spec.reader) stay
@@ -56,10 +56,6 @@ MAX_PARENTS = 32
 LOADER_KEYS = ("extends", "abstract")
 """Top-level keys the loader consumes: `extends: parent.yaml`; `abstract: true` marks a
 file of shared defaults that is validated section by section but never run."""
-
-
-def _dotted(path: Path_) -> str:
-    return ".".join(str(p) for p in path) or "(root)"
 
 
 def merge(base: Located, top: Located) -> Located:
@@ -210,7 +206,7 @@ def format_errors(exc: ValidationError, located: Located, fallback: str) -> list
             msg = "unknown key; remove it or check its spelling"
         elif err["type"] == "missing":
             msg = "required field is missing"
-        key = f"{mark}: {_dotted(path)}"
+        key = f"{mark}: {dotted(path)}"
         if any(key.startswith(k) for k in seen):
             continue  # one message per field: the first member of a failed union
         seen.add(key)

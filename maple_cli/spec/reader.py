@@ -91,7 +91,8 @@ class _Anchor:
     where: Any
 
 
-def _dotted(path: Path_) -> str:
+def dotted(path: Path_) -> str:
+    """A path as the field name errors show: `agent.hidden_sizes.0`, `(root)` for ()."""
     return ".".join(str(p) for p in path) or "(root)"
 
 
@@ -173,7 +174,7 @@ class _Builder:
     def _key(self, event: Any) -> None:
         m = event.start_mark
         top = self.stack[-1]
-        where = _dotted(top.path)
+        where = dotted(top.path)
         if not isinstance(event, yaml.ScalarEvent):
             kind = "an alias" if isinstance(event, yaml.AliasEvent) else "a mapping or list"
             raise YamlProblem(m.line, m.column, f"a key is {kind}; keys must be names", where)
@@ -199,7 +200,7 @@ class _Builder:
                 )
         path = (*top.path, key)
         if key in top.value:
-            raise YamlProblem(m.line, m.column, "duplicate key", _dotted(path))
+            raise YamlProblem(m.line, m.column, "duplicate key", dotted(path))
         self._count(1, m, f"key {_short(key)}")
         top.key = key
         self.marks.append((path, self._mark(m)))
@@ -250,8 +251,8 @@ class _Builder:
             return "(root)"
         top = self.stack[-1]
         if isinstance(top.value, list):
-            return _dotted((*top.path, len(top.value)))
-        return _dotted(top.path if top.key is None else (*top.path, top.key))
+            return dotted((*top.path, len(top.value)))
+        return dotted(top.path if top.key is None else (*top.path, top.key))
 
     # ------------------------------------------------------------------ events
     def feed(self, event: Any) -> None:
