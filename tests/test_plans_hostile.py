@@ -108,7 +108,7 @@ def test_allowed_syntax_still_evaluates(tmp_path: Path, lift) -> None:
 
 
 def away_from_start(env, expr_of_start: str) -> str:
-    """An expression fine at the reset pose that fails once the hand has moved 2 mm."""
+    """An expression fine at the reset pose that fails once the hand has moved 3 cm."""
     env.reset(0)
     e = env.ctrl.pos()
     start = f"vec({e[0]!r}, {e[1]!r}, {e[2]!r})"
@@ -117,7 +117,7 @@ def away_from_start(env, expr_of_start: str) -> str:
 
 @pytest.mark.timeout(60)
 def test_an_error_after_the_first_call_ends_the_episode_located(tmp_path: Path, lift) -> None:
-    expr = away_from_start(lift, "xy(cube, 0.95 + 0 * sqrt(0.002 - norm(eef - START)))")
+    expr = away_from_start(lift, "xy(cube, 0.95 + 0 * sqrt(0.03 - norm(eef - START)))")
     plan = load_plan(write_plan(tmp_path, f"'{expr}'", repeat=str(MAX_REPEAT)), lift)
     with pytest.raises(PlanError) as exc:
         run_episode(lift, plan, seed=0)
@@ -129,7 +129,7 @@ def test_an_error_after_the_first_call_ends_the_episode_located(tmp_path: Path, 
 def test_nan_during_an_episode_is_a_located_error(tmp_path: Path, lift) -> None:
     """A parameter that becomes inf/NaN mid-episode is an error, not a NaN action."""
     expr = away_from_start(
-        lift, "xy(cube, 0.95) + 0 * vec(1, 1, 1) / max(0.002 - norm(eef - START), 0)"
+        lift, "xy(cube, 0.95) + 0 * vec(1, 1, 1) / max(0.03 - norm(eef - START), 0)"
     )
     plan = load_plan(write_plan(tmp_path, f"'{expr}'", repeat="50"), lift)
     with pytest.raises(PlanError) as exc:
@@ -164,7 +164,7 @@ def test_a_vanished_point_ends_the_steps_repeats(tmp_path: Path, lift, monkeypat
 
 @pytest.mark.timeout(60)
 def test_rollout_exits_2_on_an_error_inside_an_episode(tmp_path: Path, lift) -> None:
-    expr = away_from_start(lift, "xy(cube, 0.95 + 0 * sqrt(0.002 - norm(eef - START)))")
+    expr = away_from_start(lift, "xy(cube, 0.95 + 0 * sqrt(0.03 - norm(eef - START)))")
     plan = write_plan(tmp_path, f"'{expr}'", repeat=str(MAX_REPEAT))
     r = CliRunner().invoke(app, ["rollout", "specs/lift.yaml", "--plan", str(plan), "-n", "1"])
     assert r.exit_code == 2, r.output
