@@ -170,3 +170,4 @@ def test_rollout_exits_2_on_an_error_inside_an_episode(tmp_path: Path, lift) -> 
     assert r.exit_code == 2, r.output
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and f"{plan}:3:" in lines[0] and "Traceback" not in r.output
+    assert "call 2 of seed 0" in lines[0], lines[0]  # the episode ran, then ended at the error
