@@ -60,6 +60,7 @@ def largest_torque_difference(env, calls: int, seed: int, retune=None) -> tuple[
     def checked_step2() -> None:
         nonlocal worst, checked
         if substep[0] % lean.n_substeps:
+            lean.read_controller()  # as the lean loop does after its policy substep
             mine = lean.arm_torques()
             theirs = np.array(sim.data.ctrl[lean.act_ids])
             scale = max(float(np.max(np.abs(theirs))), 1e-12)

@@ -44,37 +44,19 @@ from robosuite.utils.observables import NO_DELAY
 
 
 @numba.njit(cache=True)
-def _osc_torques(
-    jacp, jacr, full_m, dof_ids, qpos_ids, qpos, qvel, qfrc_bias, base_vel_pos, base_vel_ori,
-    site_pos, site_mat, goal_pos, goal_ori, kp, kd, initial_joint, uncouple, low, high,
+def _osc_core(
+    mass, j_full, j_pos, j_ori, ref_pos, ref_ori, ref_pos_vel, ref_ori_vel, base_vel_pos,
+    base_vel_ori, bias, joint_pos, joint_vel, goal_pos, goal_ori, kp, kd, initial_joint,
+    uncouple,
 ):  # fmt: skip
-    """robosuite's `OperationalSpaceController.update` + `run_controller` (absolute world
-    goals) and `robot.control`'s clipping, in one compiled call: the same operations in the
-    same order on the same array layouts, calling robosuite's own jitted
-    `orientation_error`, `opspace_matrices` and `nullspace_torques`, so the torques are
-    bit-identical (checked by tests/test_lean_loop.py)."""
-    n = dof_ids.shape[0]
-    j_pos, j_ori, j_full = np.empty((3, n)), np.empty((3, n)), np.empty((6, n))
-    for r in range(3):
-        for c in range(n):
-            j_pos[r, c] = jacp[r, dof_ids[c]]
-            j_ori[r, c] = jacr[r, dof_ids[c]]
-    j_full[:3] = j_pos
-    j_full[3:] = j_ori
-    # robosuite's fancy-indexed block is Fortran-ordered; numba's inverse takes another
-    # LAPACK path for a C-ordered one (1e-14 apart), so build it Fortran-ordered too.
-    mass = np.empty((n, n)).T
-    bias, joint_pos, joint_vel = np.empty(n), np.empty(n), np.empty(n)
-    for r in range(n):
-        for c in range(n):
-            mass[r, c] = full_m[dof_ids[r], dof_ids[c]]
-        bias[r] = qfrc_bias[dof_ids[r]]
-        joint_pos[r] = qpos[qpos_ids[r]]
-        joint_vel[r] = qvel[dof_ids[r]]
-    vel_pos_err = -(np.dot(jacp, qvel) - base_vel_pos)
-    vel_ori_err = -(np.dot(jacr, qvel) - base_vel_ori)
-    ori_err = orientation_error(goal_ori, site_mat)
-    desired_force = np.multiply(goal_pos - site_pos, kp[0:3]) + np.multiply(vel_pos_err, kd[0:3])
+    """robosuite's `OperationalSpaceController.run_controller` for absolute world goals (no
+    interpolator, fixed impedance): the same operations in the same order, calling
+    robosuite's own jitted `orientation_error`, `opspace_matrices` and `nullspace_torques`,
+    so the torques are bit-identical (tests/test_lean_loop.py). Unclipped."""
+    vel_pos_err = -(ref_pos_vel - base_vel_pos)
+    vel_ori_err = -(ref_ori_vel - base_vel_ori)
+    ori_err = orientation_error(goal_ori, ref_ori)
+    desired_force = np.multiply(goal_pos - ref_pos, kp[0:3]) + np.multiply(vel_pos_err, kd[0:3])
     desired_torque = np.multiply(ori_err, kp[3:6]) + np.multiply(vel_ori_err, kd[3:6])
     lambda_full, lambda_pos, lambda_ori, nullspace = opspace_matrices(mass, j_full, j_pos, j_ori)
     if uncouple:
@@ -85,6 +67,74 @@ def _osc_torques(
         wrench = np.dot(lambda_full, np.concatenate((desired_force, desired_torque)))
     torques = np.dot(j_full.T, wrench) + bias
     torques += nullspace_torques(mass, nullspace, initial_joint, joint_pos, joint_vel)
+    return torques
+
+
+@numba.njit(cache=True)
+def _arm_state(jacp, jacr, full_m, dof_ids, qpos_ids, qpos, qvel, qfrc_bias):
+    """What robosuite's `Controller.update` reads for the arm, from MuJoCo's arrays (after
+    mj_step1, mj_jacSite and mj_fullM): its Jacobian columns, the site's velocities, the
+    joint state, gravity compensation and the arm's mass block, Fortran-ordered as
+    robosuite's fancy indexing leaves it (numba's inverse takes another LAPACK path for a
+    C-ordered block: 1e-14 apart)."""
+    n = dof_ids.shape[0]
+    j_pos, j_ori, j_full = np.empty((3, n)), np.empty((3, n)), np.empty((6, n))
+    for r in range(3):
+        for c in range(n):
+            j_pos[r, c] = jacp[r, dof_ids[c]]
+            j_ori[r, c] = jacr[r, dof_ids[c]]
+    j_full[:3] = j_pos
+    j_full[3:] = j_ori
+    mass = np.empty((n, n)).T
+    bias, joint_pos, joint_vel = np.empty(n), np.empty(n), np.empty(n)
+    for r in range(n):
+        for c in range(n):
+            mass[r, c] = full_m[dof_ids[r], dof_ids[c]]
+        bias[r] = qfrc_bias[dof_ids[r]]
+        joint_pos[r] = qpos[qpos_ids[r]]
+        joint_vel[r] = qvel[dof_ids[r]]
+    return (
+        mass,
+        j_full,
+        j_pos,
+        j_ori,
+        np.dot(jacp, qvel),
+        np.dot(jacr, qvel),
+        bias,
+        joint_pos,
+        joint_vel,
+    )
+
+
+@numba.njit(cache=True)
+def _osc_torques(work, ids, params, qpos, qvel, qfrc_bias, site_pos, site_mat):
+    """One OSC substep from MuJoCo's arrays: `_arm_state`, `_osc_core` and `robot.control`'s
+    clipping to the actuators' ranges, in one compiled call. Few arguments on purpose: a
+    numba call costs about 0.5 us per argument, and this runs 49 times a control step.
+
+    work: the site's Jacobians (3 x nv each) and the full mass matrix (nv x nv), flat, as
+    mj_jacSite and mj_fullM wrote them; ids: the arm's dof ids then its qpos ids; params:
+    goal position (3), goal orientation (3 x 3), kp (6), kd (6), nullspace posture (n),
+    uncoupling flag (1), torque limits low (n) and high (n), set once per control step."""
+    nv = qvel.shape[0]
+    jacp = work[: 3 * nv].reshape((3, nv))
+    jacr = work[3 * nv : 6 * nv].reshape((3, nv))
+    full_m = work[6 * nv :].reshape((nv, nv))
+    n = ids.shape[0] // 2
+    dof_ids, qpos_ids = ids[:n], ids[n:]
+    mass, j_full, j_pos, j_ori, pos_vel, ori_vel, bias, joint_pos, joint_vel = _arm_state(
+        jacp, jacr, full_m, dof_ids, qpos_ids, qpos, qvel, qfrc_bias
+    )
+    goal_pos, goal_ori = params[0:3], params[3:12].reshape((3, 3))
+    kp, kd = params[12:18], params[18:24]
+    initial_joint = params[24 : 24 + n]
+    uncouple = params[24 + n] != 0.0
+    low, high = params[25 + n : 25 + 2 * n], params[25 + 2 * n : 25 + 3 * n]
+    zero = np.zeros(3)
+    torques = _osc_core(
+        mass, j_full, j_pos, j_ori, site_pos, site_mat, pos_vel, ori_vel, zero, zero, bias,
+        joint_pos, joint_vel, goal_pos, goal_ori, kp, kd, initial_joint, uncouple,
+    )  # fmt: skip
     return np.minimum(np.maximum(torques, low), high)
 
 
@@ -113,18 +163,20 @@ class LeanLoop:
         m, arm = self.model, self.arm
         self.n_substeps = int(env.control_timestep / env.model_timestep)
         self.site = m.site(arm.ref_name).id
-        self.dof_ids = np.asarray(arm.qvel_index, dtype=np.int64)
-        self.qpos_ids = np.asarray(arm.qpos_index, dtype=np.int64)
+        n = self.n_dofs = len(arm.qvel_index)
+        self.ids = np.asarray([*arm.qvel_index, *arm.qpos_index], dtype=np.int64)
         self.act_ids = np.asarray(robot._ref_actuators_indexes_dict["right"], dtype=np.int64)
         ctrlrange = m.actuator_ctrlrange[robot._ref_actuators_indexes_dict["right"]]
-        self.act_low = np.array(ctrlrange[:, 0])
-        self.act_high = np.array(ctrlrange[:, 1])
-        self.jacp = np.zeros((3, m.nv))
-        self.jacr = np.zeros((3, m.nv))
-        self.full_m = np.zeros((m.nv, m.nv))
+        self.params = np.zeros(25 + 3 * n)
+        self.params[25 + n : 25 + 2 * n] = ctrlrange[:, 0]
+        self.params[25 + 2 * n :] = ctrlrange[:, 1]
+        nv = m.nv
+        self.work = np.zeros(6 * nv + nv * nv)
+        self.jacp = self.work[: 3 * nv].reshape(3, nv)
+        self.jacr = self.work[3 * nv : 6 * nv].reshape(3, nv)
+        self.full_m = self.work[6 * nv :].reshape(nv, nv)
         # robosuite subtracts the arm base's velocity: for a base welded to the world body
         # (check_supported) its Jacobian is all zeros, so that velocity is exactly zero.
-        self.base_vel_pos, self.base_vel_ori = np.zeros(3), np.zeros(3)
         self._bind_observables()
 
     def _bind_observables(self) -> None:
@@ -144,16 +196,26 @@ class LeanLoop:
         self._bind()
 
     # -- the control step ------------------------------------------------------------------
+    def read_controller(self) -> None:
+        """Goal, gains, nullspace posture and coupling from robosuite's controller, after its
+        policy substep set them (nothing else changes them inside a control step)."""
+        arm, p, n = self.arm, self.params, self.n_dofs
+        p[0:3] = arm.goal_pos
+        p[3:12] = np.ravel(arm.goal_ori)
+        p[12:18] = arm.kp
+        p[18:24] = arm.kd
+        p[24 : 24 + n] = arm.initial_joint
+        p[24 + n] = float(bool(arm.uncoupling))
+
     def arm_torques(self) -> np.ndarray:
-        """The arm's OSC_POSE torques from the current MuJoCo state (after mj_step1)."""
-        m, d, arm = self.model, self.data, self.arm
+        """The arm's OSC_POSE torques from the current MuJoCo state (after mj_step1) and the
+        controller values `read_controller` took."""
+        m, d = self.model, self.data
         mujoco.mj_jacSite(m, d, self.jacp, self.jacr, self.site)
         mujoco.mj_fullM(m, self.full_m, d.qM)
         return _osc_torques(
-            self.jacp, self.jacr, self.full_m, self.dof_ids, self.qpos_ids, d.qpos, d.qvel,
-            d.qfrc_bias, self.base_vel_pos, self.base_vel_ori, d.site_xpos[self.site],
-            d.site_xmat[self.site].reshape(3, 3), arm.goal_pos, arm.goal_ori, arm.kp, arm.kd,
-            arm.initial_joint, arm.uncoupling, self.act_low, self.act_high,
+            self.work, self.ids, self.params, d.qpos, d.qvel, d.qfrc_bias,
+            d.site_xpos[self.site], d.site_xmat[self.site].reshape(3, 3),
         )  # fmt: skip
 
     def _sample_all(self, obs: list) -> None:
@@ -189,6 +251,7 @@ class LeanLoop:
                 mujoco.mj_forward(m, d)
             if i == 0:
                 env._pre_action(action, policy_step=True)
+                self.read_controller()
             else:
                 if not arm_lite:
                     mujoco.mj_forward(m, d)  # robosuite's controller update forwards itself
