@@ -31,13 +31,13 @@ from typing import Any
 
 import numpy as np
 import torch
-import yaml
 
 from maple_cli import run_folder as rf
 from maple_cli.logging.mcap_log import EpisodeLogger
 from maple_cli.run_folder import RunFolderError as RunFolderError
 from maple_cli.run_folder import check_folder as check_folder
 from maple_cli.run_folder import read_run_file as read_run_file
+from maple_cli.spec.reader import YamlProblem, parse_yaml
 from maple_cli.spec.schema import ExperimentSpec
 
 ProgressFn = Callable[[dict[str, Any]], None]
@@ -58,8 +58,11 @@ def saved_spec(path: Path) -> ExperimentSpec:
     except OSError as e:
         raise rf.unreadable(path, e) from None
     try:
-        return ExperimentSpec.model_validate(yaml.safe_load(text))
-    except (yaml.YAMLError, ValueError) as e:  # pydantic's ValidationError is a ValueError
+        data, _, _ = parse_yaml(text, str(path))  # the reader's limits hold on resume too
+        return ExperimentSpec.model_validate(data)
+    except YamlProblem as e:
+        raise rf.damaged(path, f"YAML at {e}") from None
+    except ValueError as e:  # pydantic's ValidationError is a ValueError
         raise rf.damaged(path, rf.short_reason(e)) from None
 
 

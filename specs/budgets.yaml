@@ -20,18 +20,18 @@ budgets:
       learning rate 1e-3 and Polyak rate 5e-3, 1 gradient step per 6 atomic steps (paper:
       1 per 3), a 3000-step warm-up, the high-initial-entropy phase for the first 15 of
       40 epochs (paper: 200 of 1000). 63k atomic steps, about 24 min here. Measured (seed
-      0, bench/results/learn_lift.json): maple first >= 80% at 54k steps (90%), final 75%
+      0, bench/results/learn_lift/learn_lift.json): maple first >= 80% at 54k steps (90%), final 75%
       over 20 episodes; atomic 0% at 52k steps, final 60%.
     # Why lr 1e-3: the temperatures move about lr (in log alpha) per Adam step, and the
     # paper's schedule gives them 200k steps; this budget has 10k. At lr 3e-4 the task
     # policy collapsed onto the unpenalised primitives (atomic, release) before alpha_task
     # could hold its target, and alpha_param fell too slowly for the grasp head to narrow
     # (its mean sat on the cube, its std stayed ~0.9, so grasps kept paying the
-    # affordance penalty). Measured: bench/results/learn_lift_v1.json (lr 3e-4, phase on),
+    # affordance penalty). Measured: bench/results/superseded/learn_lift_v1.json (lr 3e-4, phase on),
     # learn_lift_v2.json (+ reward_scale 0.1), learn_lift_v3.json (phase off).
     # With the temperatures on their own rate (agent.alpha_lr 1e-3), lr 3e-4 reached >= 80%
     # on seed 0 (90% final; 5% without alpha_lr) but not on seeds 1 and 2, and lr 3e-5 stayed at 0%
-    # (bench/results/learn_lift_lr*_alr1e-3.json), so quick keeps lr 1e-3.
+    # (bench/results/lr_study/learn_lift_lr*_alr1e-3.json), so quick keeps lr 1e-3.
     overrides:
       agent:
         hidden_sizes: [128, 128]

@@ -165,7 +165,7 @@ def test_task_constructs_resets_by_seed_and_steps(task: str) -> None:
     ],
 )
 def test_bad_task_names_are_spec_errors(override: str, message: str) -> None:
-    from maple_cli.spec.loader import SpecError
+    from maple_cli.spec import SpecError
 
     spec = load_spec(ROOT / "specs/lift.yaml", overrides=[override])
     with pytest.raises(SpecError, match=message):
@@ -196,7 +196,7 @@ def test_a_task_of_your_own_is_imported_by_module(tmp_path: Path, monkeypatch) -
 
 
 def test_a_task_of_your_own_must_take_robosuites_arguments(tmp_path: Path, monkeypatch) -> None:
-    from maple_cli.spec.loader import SpecError
+    from maple_cli.spec import SpecError
 
     (tmp_path / "narrow_tasks_mod.py").write_text(
         "from maple_cli.envs.tasks import MapleLift\n\n\n"
@@ -213,7 +213,7 @@ def test_a_task_of_your_own_must_take_robosuites_arguments(tmp_path: Path, monke
 
 
 def test_a_task_module_that_does_not_import_is_a_spec_error() -> None:
-    from maple_cli.spec.loader import SpecError
+    from maple_cli.spec import SpecError
 
     spec = load_spec(ROOT / "specs/lift.yaml", overrides=["task.module=no_such_mod_xyz"])
     with pytest.raises(SpecError, match=r"task.module: cannot import 'no_such_mod_xyz'"):
@@ -221,7 +221,7 @@ def test_a_task_module_that_does_not_import_is_a_spec_error() -> None:
 
 
 def test_a_primitive_naming_a_missing_box_is_a_spec_error(tmp_path: Path) -> None:
-    from maple_cli.spec.loader import SpecError
+    from maple_cli.spec import SpecError
 
     text = (
         (ROOT / "primitives" / "reach.yaml").read_text().replace("bounds: reach", "bounds: nobox")

@@ -13,7 +13,8 @@ import robosuite
 from maple_cli.envs import build_env
 from maple_cli.envs.lean_loop import LeanLoop, LeanLoopUnsupported, check_supported
 from maple_cli.plans import load_plan, run_episode
-from maple_cli.spec.loader import SpecError, load_spec
+from maple_cli.spec import SpecError
+from maple_cli.spec.loader import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 TASKS = [

@@ -120,7 +120,11 @@ def test_a_crash_while_building_the_task_is_recorded(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("damage", "message"),
     [
-        (("spec.yaml", "a: ["), "spec.yaml: damaged (ParserError"),
+        (("spec.yaml", "a: ["), "spec.yaml: damaged (YAML at 2:1:"),
+        (
+            ("spec.yaml", "a: &x [*x]\n"),
+            "spec.yaml: damaged (YAML at 1:8: alias *x refers to the value that contains it",
+        ),
         (("spec.yaml", "name: 3\n"), "spec.yaml: damaged (ValidationError"),
         (("run.json", "[1]"), "run.json: damaged (not a JSON object)"),
         (("run.json", '{"status": "do'), "run.json: damaged (JSONDecodeError"),

@@ -37,7 +37,8 @@ def rollout(
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
 ) -> None:
     """Run a plan for N seeded episodes: success rate, task reward, atomic steps, sketches."""
-    from maple_cli.spec.loader import SpecError, locate_errors, resolve_spec
+    from maple_cli.spec import SpecError
+    from maple_cli.spec.loader import locate_errors, resolve_spec
 
     if seed + episodes - 1 > MAX_SEED:
         fail([f"--seed {seed} --episodes {episodes}: the last seed passes {MAX_SEED}"])

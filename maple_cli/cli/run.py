@@ -124,7 +124,8 @@ def run(
         resume_diff,
         saved_spec,
     )
-    from maple_cli.spec.loader import SpecError, locate_errors, resolve_spec
+    from maple_cli.spec import SpecError
+    from maple_cli.spec.loader import locate_errors, resolve_spec
 
     overrides = list(sets) + ([f"seed={seed}"] if seed is not None else [])
     try:

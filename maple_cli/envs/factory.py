@@ -11,7 +11,8 @@ from maple_cli.envs.controller import match_gripper_speed, osc_config
 from maple_cli.envs.pamdp import PrimitiveEnv
 from maple_cli.envs.tasks import TASKS
 from maple_cli.primitives.interpreter import BindError, check_primitive
-from maple_cli.spec.loader import SpecError, primitive_path
+from maple_cli.spec import SpecError
+from maple_cli.spec.loader import primitive_path
 from maple_cli.spec.primitive import PrimitiveSpec
 from maple_cli.spec.schema import ExperimentSpec
 

@@ -17,7 +17,7 @@ from maple_cli.control import ArmController
 from maple_cli.envs import affordance
 from maple_cli.envs.lean_loop import LeanLoop, LeanLoopUnsupported
 from maple_cli.primitives.interpreter import ProgramRun, bind, reached_point
-from maple_cli.spec.loader import SpecError
+from maple_cli.spec import SpecError
 from maple_cli.spec.primitive import PrimitiveSpec
 from maple_cli.spec.schema import ExperimentSpec
 

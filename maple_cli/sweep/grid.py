@@ -12,7 +12,8 @@ from pathlib import Path
 from typing import Any
 
 from maple_cli.run_folder import run_key
-from maple_cli.spec.loader import SpecError, find_sidecar, load_spec, read_sidecar
+from maple_cli.spec import SpecError
+from maple_cli.spec.loader import find_sidecar, load_spec, read_sidecar
 
 NOT_TASKS = {"defaults.yaml", "baselines.yaml", "budgets.yaml"}
 """Files of specs/ that are not task specs (shared defaults and override tables)."""
