@@ -3,6 +3,7 @@ says how to install it."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import tomllib
@@ -40,3 +41,40 @@ def test_backend_ray_without_ray_says_how_to_install_it(tmp_path: Path) -> None:
     assert len(lines) == 1 and "pip install 'maple-cli[ray]'" in lines[0], res.stderr
     assert lines[0].startswith("error: --backend ray needs Ray")
     assert not runs.exists() or not any(runs.iterdir())
+
+
+def test_a_wheel_carries_the_shipped_yaml_and_runs_from_anywhere(tmp_path: Path) -> None:
+    """A non-editable install has no checkout beside it: the wheel carries specs/ and
+    primitives/ under maple_cli/data/ (setup.py), and the CLI finds them from another
+    folder."""
+    import zipfile
+
+    wheels = tmp_path / "wheels"
+    subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation",
+         "-w", str(wheels), str(ROOT)],
+        check=True, capture_output=True, timeout=300,
+    )  # fmt: skip
+    (wheel,) = wheels.glob("maple_cli-*.whl")
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for folder in ("specs", "primitives"):
+        for f in (ROOT / folder).rglob("*.yaml"):
+            assert f"maple_cli/data/{folder}/{f.relative_to(ROOT / folder)}" in names
+    site = tmp_path / "site"
+    subprocess.run(
+        [sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(site),
+         str(wheel)],
+        check=True, capture_output=True, timeout=300,
+    )  # fmt: skip
+    env = {**os.environ, "PYTHONPATH": str(site)}  # ahead of the checkout's editable install
+    where = subprocess.run(
+        [sys.executable, "-c", "import maple_cli.spec.loader as l; print(l.SPECS_DIR)"],
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120, check=True,
+    ).stdout.strip()  # fmt: skip
+    assert Path(where) == site / "maple_cli" / "data" / "specs"
+    res = subprocess.run(
+        [sys.executable, "-m", "maple_cli", "validate", str(Path(where) / "lift.yaml")],
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    assert "OK" in res.stdout
