@@ -7,17 +7,19 @@ nv x nv mass matrix per controller (the gripper's controller builds one too and 
 it). That stack is about 80% of a control step; physics is about 13%.
 
 `LeanLoop.step(action)` does what `MujocoEnv.step` does, in the same order and with the same
-floating-point operations, so the state trajectory is robosuite's:
+floating-point operations, so the state trajectory is robosuite's, bit for bit:
 
-- substep 0 (the policy step) goes through robosuite's own `robot.control(action, True)`:
-  it sets the OSC goal, the gripper's command (`format_action`, which integrates the grip
-  state) and the proprioceptive histories some tasks read (Wipe's force and acceleration
-  terms), exactly as robosuite does;
-- substeps 1..49 compute the arm torques here: OSC_POSE with absolute world goals
-  (`torques = J^T Lambda (kp e - kd v) + bias + nullspace`, robosuite's `opspace_matrices`,
-  `orientation_error` and `nullspace_torques` functions), clipped to the actuators' ranges,
-  into preallocated arrays. The gripper's actuator command is constant within a control step
-  (robosuite recomputes the same value every substep) and stays in `data.ctrl`;
+- substep 0 (the policy step) is `FixedBaseRobot.control(action, policy_step=True)`: the
+  OSC goal and torques here (`policy_control`, including robosuite's skipped `update()` on
+  the first step after a reset), the gripper's `format_action` (it integrates the grip
+  state) and controller, and the proprioceptive histories some tasks read (Wipe's force and
+  acceleration terms) as robosuite's own code and lines;
+- substeps 1..49 compute the arm torques in one compiled call: OSC_POSE with absolute world
+  goals (`torques = J^T Lambda (kp e - kd v) + bias + nullspace`, with robosuite's own
+  jitted `orientation_error`, `opspace_matrices` and `nullspace_torques`), clipped to the
+  actuators' ranges, from preallocated arrays. The gripper's actuator command is constant
+  within a control step (robosuite recomputes the same value every substep) and stays in
+  `data.ctrl`;
 - observables are sampled on robosuite's schedule (one timer shared by observables that have
   the same rate and no delay), then the reward, `_post_action` and the observation dict are
   robosuite's.
@@ -34,6 +36,7 @@ from __future__ import annotations
 import mujoco
 import numba
 import numpy as np
+import robosuite.utils.transform_utils as T
 from robosuite.controllers.parts.arm.osc import OperationalSpaceController
 from robosuite.controllers.parts.gripper.simple_grip import SimpleGripController
 from robosuite.environments.base import MujocoEnv
@@ -41,6 +44,7 @@ from robosuite.environments.robot_env import RobotEnv
 from robosuite.robots.fixed_base_robot import FixedBaseRobot
 from robosuite.utils.control_utils import nullspace_torques, opspace_matrices, orientation_error
 from robosuite.utils.observables import NO_DELAY
+from scipy.spatial.transform import Rotation
 
 
 @numba.njit(cache=True)
@@ -138,6 +142,43 @@ def _osc_torques(work, ids, params, qpos, qvel, qfrc_bias, site_pos, site_mat):
     return np.minimum(np.maximum(torques, low), high)
 
 
+_ZERO3 = np.zeros(3)
+"""The arm base's velocity: zero for a base welded to the world (check_supported)."""
+
+
+def _push_histories(robot, action: np.ndarray) -> None:
+    """The end of robosuite 1.5.2's `FixedBaseRobot.control` on a policy step, line for line:
+    the proprioceptive histories (joint positions, actions, end-effector force/torque, pose,
+    velocity and the smoothed acceleration Wipe penalises)."""
+    robot.recent_qpos.push(robot._joint_positions)
+    robot.recent_actions.push(action)
+    robot.recent_torques.push(robot.torques)
+    for arm in robot.arms:
+        controller = robot.part_controllers[arm]
+        robot.recent_ee_forcetorques[arm].push(
+            np.concatenate((robot.ee_force[arm], robot.ee_torque[arm]))
+        )
+        robot.recent_ee_pose[arm].push(
+            np.concatenate((controller.ref_pos, T.mat2quat(controller.ref_ori_mat)))
+        )
+        robot.recent_ee_vel[arm].push(
+            np.concatenate((controller.ref_pos_vel, controller.ref_ori_vel))
+        )
+        robot.recent_ee_vel_buffer[arm].push(
+            np.concatenate((controller.ref_pos_vel, controller.ref_ori_vel))
+        )
+        diffs = np.vstack(
+            [
+                robot.recent_ee_acc[arm].current,
+                robot.control_freq * np.diff(robot.recent_ee_vel_buffer[arm].buf, axis=0),
+            ]
+        )
+        ee_acc = np.array(
+            [np.convolve(col, np.ones(10) / 10.0, mode="valid")[0] for col in diffs.transpose()]
+        )
+        robot.recent_ee_acc[arm].push(ee_acc)
+
+
 class LeanLoopUnsupported(ValueError):
     """The robosuite env's configuration is one the lean loop does not reproduce."""
 
@@ -162,6 +203,7 @@ class LeanLoop:
         self.data = env.sim.data._data
         m, arm = self.model, self.arm
         self.n_substeps = int(env.control_timestep / env.model_timestep)
+        self.action_dim = env.action_dim  # robosuite rebuilds the action limits to say this
         self.site = m.site(arm.ref_name).id
         n = self.n_dofs = len(arm.qvel_index)
         self.ids = np.asarray([*arm.qvel_index, *arm.qpos_index], dtype=np.int64)
@@ -196,6 +238,75 @@ class LeanLoop:
         self._bind()
 
     # -- the control step ------------------------------------------------------------------
+    def policy_control(self, action: np.ndarray) -> None:
+        """robosuite's `RobotEnv._pre_action(action, policy_step=True)` for our one robot,
+        i.e. `FixedBaseRobot.control(action, policy_step=True)`, with the arm's part done
+        here: the OSC's `set_goal` (absolute world goal; its `update()` when robosuite's
+        `new_update` flag asks for one, so the stale state robosuite keeps on the first step
+        after a reset is kept too) and `run_controller`. The gripper's controller, the
+        composite controller's origin update and the proprioceptive histories (Wipe reads
+        them) are robosuite's own code and lines, in robosuite's order."""
+        robot, arm, d = self.robot, self.arm, self.data
+        assert len(action) == self.action_dim, (
+            f"environment got invalid action dimension -- expected {self.action_dim}, "
+            f"got {len(action)}"
+        )
+        action = action[: self.action_dim]  # one robot: all of it
+        cc = robot.composite_controller
+        cc.update_state()
+        for part, controller in cc.part_controllers.items():
+            start, end = cc._action_split_indexes[part]
+            if controller is arm:
+                if arm.new_update:
+                    self._update_arm()
+                arm.goal_pos = action[start : start + 3]
+                arm.goal_ori = Rotation.from_rotvec(action[start + 3 : start + 6]).as_matrix()
+            else:
+                controller.set_goal(cc.grippers[part].format_action(action[start:end]))
+        cc.update_state()
+        applied = {}
+        for part, controller in cc.part_controllers.items():
+            if not robot._enabled_parts.get(part, False):
+                continue
+            if controller is arm:
+                arm.torques = _osc_core(
+                    arm.mass_matrix, arm.J_full, arm.J_pos, arm.J_ori, arm.ref_pos,
+                    arm.ref_ori_mat, arm.ref_pos_vel, arm.ref_ori_vel, _ZERO3, _ZERO3,
+                    d.qfrc_bias[arm.qvel_index], arm.joint_pos, arm.joint_vel, arm.goal_pos,
+                    arm.goal_ori, arm.kp, arm.kd, arm.initial_joint, arm.uncoupling,
+                )  # fmt: skip
+                arm.new_update = True
+                applied[part] = arm.torques
+            else:
+                applied[part] = controller.run_controller()
+        ranges = self.model.actuator_ctrlrange
+        for part, value in applied.items():
+            ids = robot._ref_actuators_indexes_dict[part]
+            d.ctrl[ids] = np.clip(value, ranges[ids, 0], ranges[ids, 1])
+        _push_histories(robot, action)
+
+    def _update_arm(self) -> None:
+        """robosuite's `Controller.update()` for the arm (`lite_physics`: no forward)."""
+        arm, m, d = self.arm, self.model, self.data
+        if not arm.lite_physics:
+            mujoco.mj_forward(m, d)
+        mujoco.mj_jacSite(m, d, self.jacp, self.jacr, self.site)
+        mujoco.mj_fullM(m, self.full_m, d.qM)
+        n = self.n_dofs
+        mass, j_full, j_pos, j_ori, pos_vel, ori_vel, _, joint_pos, joint_vel = _arm_state(
+            self.jacp, self.jacr, self.full_m, self.ids[:n], self.ids[n:], d.qpos, d.qvel,
+            d.qfrc_bias,
+        )  # fmt: skip
+        arm.ref_pos[:] = d.site_xpos[self.site]
+        arm.ref_ori_mat[:, :] = d.site_xmat[self.site].reshape(3, 3)
+        arm.ref_pos_vel[:] = pos_vel
+        arm.ref_ori_vel[:] = ori_vel
+        arm.J_pos[:, :] = j_pos
+        arm.J_ori[:, :] = j_ori
+        arm.J_full[:, :] = j_full
+        arm.joint_pos, arm.joint_vel, arm.mass_matrix = joint_pos, joint_vel, mass
+        arm.new_update = False
+
     def read_controller(self) -> None:
         """Goal, gains, nullspace posture and coupling from robosuite's controller, after its
         policy substep set them (nothing else changes them inside a control step)."""
@@ -250,7 +361,7 @@ class LeanLoop:
             else:
                 mujoco.mj_forward(m, d)
             if i == 0:
-                env._pre_action(action, policy_step=True)
+                self.policy_control(action)
                 self.read_controller()
             else:
                 if not arm_lite:
