@@ -20,7 +20,8 @@ class BuildPyWithData(build_py):
             return  # an editable install reads the checkout's folders
         for name in ("specs", "primitives"):
             target = Path(self.build_lib, "maple_cli", "data", name)
-            shutil.copytree(name, target, dirs_exist_ok=True)
+            shutil.rmtree(target, ignore_errors=True)  # no stale file from an earlier build
+            shutil.copytree(name, target)
 
 
 setup(cmdclass={"build_py": BuildPyWithData})

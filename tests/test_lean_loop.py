@@ -5,12 +5,14 @@ actions and a scripted plan's episode, and a clear refusal of what it does not r
 from __future__ import annotations
 
 from pathlib import Path
+from types import SimpleNamespace
 
+import mujoco
 import numpy as np
 import pytest
 import robosuite
 
-from maple_cli.envs import build_env
+from maple_cli.envs import build_env, lean_loop
 from maple_cli.envs.lean_loop import LeanLoop, LeanLoopUnsupported, check_supported
 from maple_cli.plans import load_plan, run_episode
 from maple_cli.spec import SpecError
@@ -48,8 +50,10 @@ def pair(request):
 def largest_torque_difference(env, calls: int, seed: int, retune=None) -> tuple[float, int]:
     """Drive `env` (robosuite's loop) for `calls` random atomic calls; before each substep's
     mj_step2 the lean OSC computes the torques from the very state robosuite's controllers
-    saw. Substep 0 (the policy step) runs robosuite's own code in both loops, so it is
-    skipped. `retune(controller)` changes robosuite's controller after the reset."""
+    saw. Substep 0 (the policy step) is left to the command record of
+    test_random_atomic_actions_keep_states_together: its torques cannot be recomputed from
+    the same state without running the policy step (the gripper's command integrates) twice.
+    `retune(controller)` changes robosuite's controller after the reset."""
     env.reset(seed)
     lean = LeanLoop(env.env)
     if retune is not None:  # after the lean loop is bound: it must read, not copy
@@ -108,26 +112,40 @@ def test_gains_and_coupling_are_read_from_robosuites_controller() -> None:
         env.close()
 
 
-def test_random_atomic_actions_keep_states_together(pair) -> None:
-    """200 random atomic calls (with a reset where the budget runs out): every call's qpos,
-    qvel and observation vector, reward and success agree between the loops."""
+def test_random_atomic_actions_keep_states_together(pair, monkeypatch) -> None:
+    """200 random atomic calls (with a reset where the budget runs out): the commands of
+    every substep (the policy substep's included), and every call's qpos, qvel, observation
+    vector, reward and success are the same, bit for bit (stricter than the 1e-9 asked)."""
     task, a, b = pair
+    ctrl_a, ctrl_b = [], []
+    sim = a.env.sim  # robosuite's loop calls sim.step2: record data.ctrl just before it
+    monkeypatch.setattr(
+        sim, "step2", lambda real=sim.step2: (ctrl_a.append(sim.data.ctrl.copy()), real())[1]
+    )
+
+    def step2(m, d) -> None:  # the lean loop calls mujoco.mj_step2 itself
+        ctrl_b.append(np.array(d.ctrl))
+        mujoco.mj_step2(m, d)
+
+    used = ("mj_step1", "mj_step2", "mj_step", "mj_forward", "mj_jacSite", "mj_fullM")
+    spy = SimpleNamespace(**{f: getattr(mujoco, f) for f in used})
+    spy.mj_step2 = step2
+    monkeypatch.setattr(lean_loop, "mujoco", spy)
     rng = np.random.default_rng(0)
     oa, ob = a.reset(7), b.reset(7)
     np.testing.assert_array_equal(oa, ob)
-    dev = 0.0
     for k in range(RANDOM_CALLS):
         params = rng.uniform(-1, 1, a.max_param_dim)
         ra, rb = a.step(0, params), b.step(0, params)
         da, db = a.env.sim.data, b.env.sim.data
-        dev = max(dev, float(np.max(np.abs(da.qpos - db.qpos))))
-        np.testing.assert_allclose(ra[0], rb[0], rtol=0, atol=1e-9)
-        assert ra[1] == pytest.approx(rb[1], abs=1e-9)
-        assert ra[3]["task_success"] == rb[3]["task_success"]
-        np.testing.assert_allclose(da.qvel, db.qvel, rtol=0, atol=1e-6)
+        np.testing.assert_array_equal(da.qpos, db.qpos, err_msg=f"{task} call {k}")
+        np.testing.assert_array_equal(da.qvel, db.qvel)
+        np.testing.assert_array_equal(ra[0], rb[0])
+        assert (ra[1], ra[3]["task_success"]) == (rb[1], rb[3]["task_success"])
         if ra[2]:
             a.reset(100 + k), b.reset(100 + k)
-    assert dev <= 1e-9, f"{task}: largest qpos deviation {dev:.3g}"
+    assert len(ctrl_a) == len(ctrl_b) == RANDOM_CALLS * LeanLoop(b.env).n_substeps
+    np.testing.assert_array_equal(np.array(ctrl_a), np.array(ctrl_b))
 
 
 def test_scripted_plan_episode_is_the_same(pair) -> None:
@@ -145,10 +163,9 @@ def test_scripted_plan_episode_is_the_same(pair) -> None:
             env.on_atomic_step = None
         qpos[name] = (np.array(trace), res)
     (qa, res_a), (qb, res_b) = qpos["robosuite"], qpos["fast"]
-    assert qa.shape == qb.shape
-    assert float(np.max(np.abs(qa - qb))) <= 1e-9
+    np.testing.assert_array_equal(qa, qb)
     assert (res_a.success, res_a.sketch) == (res_b.success, res_b.sketch)
-    assert res_a.task_reward == pytest.approx(res_b.task_reward, abs=1e-9)
+    assert res_a.task_reward == res_b.task_reward
 
 
 def test_unsupported_controller_is_refused() -> None:

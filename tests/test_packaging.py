@@ -4,6 +4,7 @@ says how to install it."""
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 import tomllib
@@ -50,16 +51,24 @@ def test_a_wheel_carries_the_shipped_yaml_and_runs_from_anywhere(tmp_path: Path)
     import zipfile
 
     wheels = tmp_path / "wheels"
+    source = tmp_path / "source"  # a copy: building in the checkout would leave build/ there
+    shutil.copytree(
+        ROOT, source, ignore=shutil.ignore_patterns(".git", ".venv*", "runs", "build", "*.egg-info")
+    )
     subprocess.run(
         [sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation",
-         "-w", str(wheels), str(ROOT)],
+         "-w", str(wheels), str(source)],
         check=True, capture_output=True, timeout=300,
     )  # fmt: skip
     (wheel,) = wheels.glob("maple_cli-*.whl")
-    names = set(zipfile.ZipFile(wheel).namelist())
-    for folder in ("specs", "primitives"):
-        for f in (ROOT / folder).rglob("*.yaml"):
-            assert f"maple_cli/data/{folder}/{f.relative_to(ROOT / folder)}" in names
+    shipped = {n for n in zipfile.ZipFile(wheel).namelist() if n.startswith("maple_cli/data/")}
+    expected = {
+        f"maple_cli/data/{folder}/{f.relative_to(ROOT / folder).as_posix()}"
+        for folder in ("specs", "primitives")
+        for f in (ROOT / folder).rglob("*")
+        if f.is_file()
+    }
+    assert shipped == expected
     site = tmp_path / "site"
     subprocess.run(
         [sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(site),

@@ -24,11 +24,18 @@ floating-point operations, so the state trajectory is robosuite's, bit for bit:
   the same rate and no delay), then the reward, `_post_action` and the observation dict are
   robosuite's.
 
-The gains, goal, nullspace posture and torque limits are read from robosuite's controller
-objects at every control step, so a changed controller config cannot silently diverge; a
+The goal, gains, nullspace posture and coupling are read from robosuite's controller after
+each policy substep, and the torque limits from the model's actuator ranges (as robosuite
+clips them) at every reset, so a changed controller config cannot silently diverge; a
 configuration this loop does not reproduce (another controller type, a moving base, a
 delta or base-frame input, interpolators, variable impedance) is refused when the loop is
 built. The physics is unchanged: the same timestep, substeps, solver and control rate.
+
+One difference in robosuite's objects, not in the simulation: robosuite's arm controller
+keeps the state its last `update()` read (reference pose, Jacobians, mass matrix). After a
+lean step that is the policy substep's state, after robosuite's the last substep's. Nothing
+reads it between steps (its `new_update` flag makes the next policy substep refresh it), but
+a task of one's own that reads `controller.ref_pos` in its reward would see the difference.
 """
 
 from __future__ import annotations
@@ -37,6 +44,7 @@ import mujoco
 import numba
 import numpy as np
 import robosuite.utils.transform_utils as T
+from robosuite.controllers.composite.composite_controller import CompositeController
 from robosuite.controllers.parts.arm.osc import OperationalSpaceController
 from robosuite.controllers.parts.gripper.simple_grip import SimpleGripController
 from robosuite.environments.base import MujocoEnv
@@ -395,44 +403,45 @@ class LeanLoop:
 
 
 def check_supported(env) -> None:
-    """LeanLoopUnsupported unless env is a configuration the lean loop reproduces exactly."""
+    """LeanLoopUnsupported unless env is a configuration the lean loop reproduces exactly:
+    robosuite's own classes (a subclass may override what the loop re-implements), one
+    fixed-base robot with an enabled arm on absolute world-frame OSC_POSE, robosuite's
+    simple gripper controller, and robosuite's jitted control maths."""
     robots = getattr(env, "robots", None)
     if robots is None or len(robots) != 1:
         raise LeanLoopUnsupported("it drives exactly one robot")
     robot = robots[0]
     parts = robot.part_controllers
-    why = None
-    if set(parts) - {"right", "right_gripper"}:
-        why = f"it drives a single arm and its gripper (the robot has {sorted(parts)})"
-    elif not isinstance(parts.get("right"), OperationalSpaceController):
-        why = "the arm must be on OSC_POSE"
-    else:
-        arm = parts["right"]
-        if (arm.input_type, arm.input_ref_frame) != ("absolute", "world"):
-            why = "the OSC must take absolute world-frame goals"
-        elif not arm.use_ori or arm.impedance_mode != "fixed":
-            why = "the OSC must control the orientation with fixed impedance"
-        elif arm.interpolator_pos is not None or arm.interpolator_ori is not None:
-            why = "the OSC must have no interpolators"
-        elif arm.num_ref_sites != 1:
-            why = "the OSC must track one site"
-    grip = parts.get("right_gripper")
-    if (
-        why is None
-        and grip is not None
-        and (not isinstance(grip, SimpleGripController) or grip.interpolator is not None)
-    ):
-        why = "the gripper must be on robosuite's SimpleGripController without interpolator"
-    if why is None:
+    arm, grip = parts.get("right"), parts.get("right_gripper")
+    base = None
+    if arm is not None and hasattr(arm, "naming_prefix"):
         m = env.sim.model._model
-        arm = parts["right"]
         base = m.site(f"{arm.naming_prefix}{arm.part_name}_center").id
-        if not isinstance(robot, FixedBaseRobot) or m.body_weldid[m.site_bodyid[base]] != 0:
-            why = "the robot's base must be fixed to the world"
     cls = type(env)
-    if why is None and (
-        cls.step is not MujocoEnv.step or cls._pre_action is not RobotEnv._pre_action
-    ):
-        why = f"{cls.__name__} overrides robosuite's step or _pre_action"
-    if why is not None:
-        raise LeanLoopUnsupported(why)
+    checks = [
+        (set(parts) <= {"right", "right_gripper"}, "it drives a single arm and its gripper"),
+        (type(robot) is FixedBaseRobot, "the robot must be robosuite's FixedBaseRobot"),
+        (type(robot.composite_controller) is CompositeController,
+         "the robot must use robosuite's BASIC composite controller"),
+        (type(arm) is OperationalSpaceController, "the arm must be on robosuite's OSC_POSE"),
+        (robot._enabled_parts.get("right", False), "the arm must be enabled"),
+        (lambda: (arm.input_type, arm.input_ref_frame) == ("absolute", "world"),
+         "the OSC must take absolute world-frame goals"),
+        (lambda: arm.use_ori and arm.impedance_mode == "fixed",
+         "the OSC must control the orientation with fixed impedance"),
+        (lambda: arm.interpolator_pos is None and arm.interpolator_ori is None,
+         "the OSC must have no interpolators"),
+        (lambda: arm.num_ref_sites == 1, "the OSC must track one site"),
+        (grip is None or (type(grip) is SimpleGripController and grip.interpolator is None),
+         "the gripper must be on robosuite's SimpleGripController without interpolator"),
+        (lambda: m.body_weldid[m.site_bodyid[base]] == 0,
+         "the robot's base must be welded to the world"),
+        (all(hasattr(f, "py_func") for f in (orientation_error, opspace_matrices,
+                                              nullspace_torques)),
+         "robosuite's control maths must be jitted (robosuite.macros.ENABLE_NUMBA)"),
+        (cls.step is MujocoEnv.step and cls._pre_action is RobotEnv._pre_action,
+         f"{cls.__name__} overrides robosuite's step or _pre_action"),
+    ]  # fmt: skip
+    for ok, why in checks:
+        if not (ok() if callable(ok) else ok):
+            raise LeanLoopUnsupported(why)
