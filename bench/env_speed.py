@@ -39,16 +39,8 @@ from maple_cli.plans import load_plan, run_episode
 from maple_cli.spec.loader import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
-TASKS = [
-    "lift",
-    "stack",
-    "pick_place_can",
-    "door",
-    "nut_assembly",
-    "wipe",
-    "cleanup",
-    "peg_insertion",
-]
+TASKS = sorted(p.stem for p in (ROOT / "specs/plans").glob("*.yaml"))
+"""Every shipped task with a scripted plan: the eight tasks of the paper."""
 LOOPS = ("robosuite", "fast")
 
 

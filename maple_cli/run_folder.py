@@ -259,7 +259,11 @@ def spec_to_yaml(spec: ExperimentSpec) -> str:
 
 
 def git_revision() -> str | None:
-    """HEAD of the checkout the package runs from, '+dirty' if tracked files differ."""
+    """HEAD of the checkout the package runs from, '+dirty' if tracked files differ; None
+    for an installed package (no .git beside it: git would report whatever repository
+    happens to contain site-packages)."""
+    if not (PROJECT_ROOT / ".git").exists():
+        return None
 
     def git(*args: str) -> str:
         return subprocess.run(

@@ -224,3 +224,14 @@ def test_a_spec_named_twice_is_swept_once(tmp_path: Path) -> None:
     )  # fmt: skip
     assert r.exit_code == 0, r.output
     assert [g["key"] for g in json.loads(r.stdout)["grid"]] == ["lift/maple/seed_0"]
+
+
+def test_specs_named_twice_keep_their_first_place(tmp_path: Path) -> None:
+    door = str(Path(LIFT).parent / "door.yaml")
+    r = maple(
+        "sweep", door, LIFT, door, "--dry-run", "--baselines", "maple",
+        "--runs-dir", str(tmp_path), "--json",
+    )  # fmt: skip
+    assert r.exit_code == 0, r.output
+    keys = [g["key"] for g in json.loads(r.stdout)["grid"]]
+    assert keys == ["door/maple/seed_0", "lift/maple/seed_0"]

@@ -60,7 +60,10 @@ def sweep(
     common.require_output_folder("--runs-dir", runs_dir)
     try:
         paths = list(specs) if specs else discover_specs(Path("specs"))
-        paths = list({p.resolve(): p for p in reversed(paths)}.values())[::-1]  # each spec once
+        first: dict[Path, Path] = {}
+        for p in paths:  # each spec once, where it first appears
+            first.setdefault(p.resolve(), p)
+        paths = list(first.values())
         _check_files(paths)
         grid = expand(paths, baselines, seeds, budget, sets)
     except (GridError, SpecError) as exc:
