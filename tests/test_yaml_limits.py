@@ -192,10 +192,7 @@ def test_files_that_are_too_big_or_not_files(tmp_path: Path) -> None:
             "2:15: task.kwargs.a: alias *nowhere has no anchor &nowhere before it",
         ),
         ("kwargs: {a: &x 1, b: &x 2}\n", "2:24: task.kwargs.b: anchor &x is already defined"),
-        (
-            "kwargs: {a: 2024-02-30}\n",
-            "2:15: task.kwargs.a: '2024-02-30' cannot be read as !!timestamp",
-        ),
+        ("kwargs: {a: !!binary aGk=}\n", "2:15: task.kwargs.a: tag !!binary is not supported"),
         ("kwargs: {a: !!int abc}\n", "2:15: task.kwargs.a: 'abc' cannot be read as !!int"),
         ("kwargs: {[a]: 1}\n", "2:12: task.kwargs: a key is a mapping or list"),
         ("env: Lift\n---\nx: 1\n", "3:1: (root): a second YAML document"),
@@ -208,6 +205,16 @@ def test_merge_keys_tags_and_anchors_are_located(tmp_path: Path, text: str, expe
     bad.write_text(f"task:\n  {text}")
     exc, _ = timed_error(lambda: read_yaml(bad))
     assert len(exc.errors) == 1 and exc.errors[0].startswith(f"{bad}:{expected}"), exc.errors
+
+
+def test_dates_are_text(tmp_path: Path) -> None:
+    """No spec field is a date, and a datetime would not survive spec.yaml: a date-like
+    value (even an impossible one) is its text."""
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(
+        f"extends: {LIFT}\ntask:\n  kwargs: {{a: 2024-02-30, b: !!timestamp 2001-12-14}}\n"
+    )
+    assert resolve_spec(spec).data["task"]["kwargs"] == {"a": "2024-02-30", "b": "2001-12-14"}
 
 
 def test_quoted_and_plain_keys_keep_their_text(tmp_path: Path) -> None:

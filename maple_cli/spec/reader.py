@@ -42,9 +42,10 @@ Path_ = tuple[Any, ...]
 
 _TAG = "tag:yaml.org,2002:"
 _COLLECTION_TAGS = {None, "!", _TAG + "map", _TAG + "seq"}
-_SCALAR_TAGS = {_TAG + t for t in ("null", "bool", "int", "float", "str", "timestamp", "binary")}
-_AS_TEXT = {_TAG + "str", _TAG + "merge", _TAG + "value"}
-"""Resolved tags whose values are kept as text: a plain `<<` or `=` as a value is a string."""
+_SCALAR_TAGS = {_TAG + t for t in ("null", "bool", "int", "float", "str", "timestamp")}
+_AS_TEXT = {_TAG + "str", _TAG + "merge", _TAG + "value", _TAG + "timestamp"}
+"""Resolved tags whose values are kept as text: a plain `<<` or `=` as a value is a string,
+and so is a date (no spec field is a date, and a datetime would not survive spec.yaml)."""
 _LOADER: Any = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 """libyaml's parser when PyYAML has it (about 30 times faster), else PyYAML's own."""
 
