@@ -26,12 +26,20 @@ LIFT = ROOT / "specs" / "lift.yaml"
 # (YAML under the spec, expected "LINE:COL: field" of the first error, part of its message)
 BAD_NUMBERS = {
     "horizon_huge": ("task:\n  horizon: 10000000000\n", "3:3: task.horizon", "less than or equal"),
-    "horizon_float_huge": ("task:\n  horizon: 1.0e+30\n", "3:3: task.horizon", ""),
+    "horizon_float_huge": ("task:\n  horizon: 1.0e+30\n", "3:3: task.horizon", "as an integer"),
     "control_freq": ("task:\n  control_freq: 1000\n", "3:3: task.control_freq", "500"),
     "observations_empty": ("task:\n  observations: []\n", "3:3: task.observations", "at least 1"),
-    "observation_blank": ("task:\n  observations: ['']\n", "3:18: task.observations.0", ""),
+    "observation_blank": (
+        "task:\n  observations: ['']\n",
+        "3:18: task.observations.0",
+        "at least 1 character",
+    ),
     "kwargs_nan": ("task:\n  kwargs: {x: [1, .nan]}\n", "3:3: task.kwargs", "x.1: numbers must"),
-    "noise_inf": ("task:\n  initialization_noise: .inf\n", "3:3: task.initialization_noise", ""),
+    "noise_inf": (
+        "task:\n  initialization_noise: .inf\n",
+        "3:3: task.initialization_noise",
+        "finite",
+    ),
     "bounds_nan": (
         "workspace:\n  bounds:\n    reach: {low: [.nan, 0, 0.8], high: [0.1, 0.3, 0.9]}\n",
         "4:19: workspace.bounds.reach.low.0",
@@ -47,9 +55,21 @@ BAD_NUMBERS = {
         "3:44: workspace.position_limits.high.0",
         "finite",
     ),
-    "lift_height_nan": ("workspace:\n  lift_height: .nan\n", "3:3: workspace.lift_height", ""),
-    "yaw_range_nan": ("workspace:\n  yaw_range: [.nan, 0]\n", "3:15: workspace.yaw_range.0", ""),
-    "yaw_range_wide": ("workspace:\n  yaw_range: [-100, 0]\n", "3:15: workspace.yaw_range.0", ""),
+    "lift_height_nan": (
+        "workspace:\n  lift_height: .nan\n",
+        "3:3: workspace.lift_height",
+        "finite",
+    ),
+    "yaw_range_nan": (
+        "workspace:\n  yaw_range: [.nan, 0]\n",
+        "3:15: workspace.yaw_range.0",
+        "finite",
+    ),
+    "yaw_range_wide": (
+        "workspace:\n  yaw_range: [-100, 0]\n",
+        "3:15: workspace.yaw_range.0",
+        "greater than or equal to -6.28",
+    ),
     "threshold_nan": (
         "affordances:\n  groups:\n    push: {threshold: .nan}\n",
         "4:12: affordances.groups.push.threshold",
@@ -64,51 +84,75 @@ BAD_NUMBERS = {
         "affordances:\n  groups:\n    push:\n"
         "      keypoints: [{object: cube, offset: [0, .nan, 0]}]\n",
         "5:46: affordances.groups.push.keypoints.0.offset.1",
-        "",
+        "finite",
     ),
     "keypoint_fix_inf": (
         "affordances:\n  groups:\n    push:\n"
         "      keypoints: [{object: cube, fix: [null, null, .inf]}]\n",
         "5:52: affordances.groups.push.keypoints.0.fix.2",
-        "",
+        "finite",
     ),
     "affordance_scale_inf": ("affordances:\n  scale: .inf\n", "3:3: affordances.scale", "finite"),
-    "sharpness_nan": ("affordances:\n  sharpness: .nan\n", "3:3: affordances.sharpness", ""),
+    "sharpness_nan": ("affordances:\n  sharpness: .nan\n", "3:3: affordances.sharpness", "finite"),
     "lr_big": ("agent:\n  lr: 10\n", "3:3: agent.lr", "less than or equal to 1"),
     "gamma_nan": ("agent:\n  gamma: .nan\n", "3:3: agent.gamma", "finite"),
     "tau_nan": ("agent:\n  tau: .nan\n", "3:3: agent.tau", "finite"),
-    "init_alpha_inf": ("agent:\n  init_alpha: .inf\n", "3:3: agent.init_alpha", ""),
+    "init_alpha_inf": ("agent:\n  init_alpha: .inf\n", "3:3: agent.init_alpha", "finite"),
     "entropy_target_nan": (
         "agent:\n  param_entropy_target: .nan\n",
         "3:3: agent.param_entropy_target",
-        "",
+        "finite",
     ),
     "task_factor_nan": (
         "agent:\n  high_entropy: {task_factor: .nan}\n",
         "3:18: agent.high_entropy.task_factor",
-        "",
+        "finite",
     ),
     "log_std_huge": (
         "agent:\n  log_std_bounds: [-20, 1.0e+300]\n",
         "3:25: agent.log_std_bounds.1",
-        "",
+        "less than or equal to 10",
     ),
-    "init_w_inf": ("agent:\n  init_w: .inf\n", "3:3: agent.init_w", ""),
-    "buffer_huge": ("agent:\n  buffer_size: 1000000000000\n", "3:3: agent.buffer_size", ""),
-    "hidden_too_many": ("agent:\n  hidden_sizes: [" + ", ".join(["8"] * 33) + "]\n", "3:3:", ""),
-    "hidden_wide": ("agent:\n  hidden_sizes: [1000000]\n", "3:18: agent.hidden_sizes.0", ""),
+    "init_w_inf": ("agent:\n  init_w: .inf\n", "3:3: agent.init_w", "finite"),
+    "buffer_huge": (
+        "agent:\n  buffer_size: 1000000000000\n",
+        "3:3: agent.buffer_size",
+        "less than or equal to 10000000",
+    ),
+    "hidden_too_many": (
+        "agent:\n  hidden_sizes: [" + ", ".join(["8"] * 33) + "]\n",
+        "3:3:",
+        "at most 32 items",
+    ),
+    "hidden_wide": (
+        "agent:\n  hidden_sizes: [1000000]\n",
+        "3:18: agent.hidden_sizes.0",
+        "less than or equal to 65536",
+    ),
     "hidden_memory": (
         "agent:\n  hidden_sizes: [16384, 16384]\n",
         "2:1: agent",
         "GiB for the networks, over the limit of 8 GiB",
     ),
-    "epochs_huge": ("train:\n  epochs: 1000000000000000000000000000000\n", "3:3: train.epochs", ""),
-    "warmup_huge": ("train:\n  warmup_steps: 10000000000000\n", "3:3: train.warmup_steps", ""),
-    "episodes_huge": ("eval:\n  episodes: 10000000000\n", "3:3: eval.episodes", ""),
+    "epochs_huge": (
+        "train:\n  epochs: 1000000000000000000000000000000\n",
+        "3:3: train.epochs",
+        "less than or equal to 1000000000",
+    ),
+    "warmup_huge": (
+        "train:\n  warmup_steps: 10000000000000\n",
+        "3:3: train.warmup_steps",
+        "less than or equal to 1000000000",
+    ),
+    "episodes_huge": (
+        "eval:\n  episodes: 10000000000\n",
+        "3:3: eval.episodes",
+        "less than or equal to 1000000",
+    ),
     "schedule_huge": (
         "agent:\n  high_entropy: {epochs: 10000000000}\n",
         "3:18: agent.high_entropy.epochs",
-        "",
+        "less than or equal to 1000000000",
     ),
 }
 
