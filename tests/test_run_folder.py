@@ -106,7 +106,7 @@ def test_runner_sweep_and_report_read_the_same_states(tmp_path: Path, dead_pid: 
         "done": ("done", "done", "done"),
         "failed": ("resume", "failed", "failed"),
         "unknown": ("resume", "stopped", "unknown"),
-        "unreadable": (rf.RunFolderError, "killed", "unknown"),
+        "unreadable": (rf.RunFolderError, "damaged", "unknown"),
     }
     root = tmp_path / "runs"
     for state, doc in docs.items():
@@ -173,3 +173,21 @@ def test_the_report_and_the_sweep_load_no_torch() -> None:
     )
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "[]"
+
+
+def test_a_sweep_blocks_a_damaged_run_folder_instead_of_resuming_it(tmp_path: Path) -> None:
+    """run.json that does not parse: `maple run --resume` would refuse it, so the sweep
+    says so up front (and does not launch a run that can only fail)."""
+    from maple_cli.sweep.engine import plan
+    from maple_cli.sweep.grid import expand
+
+    root = tmp_path / "runs"
+    grid = expand([ROOT / "specs/lift.yaml"], "maple", "0", "smoke", [])
+    folder = root / grid.items[0].run_dir
+    folder.mkdir(parents=True)
+    (folder / "run.json").write_text("{")
+    (step,) = plan(grid, root, resume=True)
+    assert step.action == "block"
+    assert (
+        "run.json is damaged (JSONDecodeError" in step.reason and "delete its folder" in step.reason
+    )

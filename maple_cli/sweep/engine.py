@@ -60,6 +60,11 @@ def plan(grid: Grid, runs_dir: Path, resume: bool) -> list[Step]:
             steps.append(Step(item, "skip", "finished earlier"))
         elif status == "running":
             steps.append(Step(item, "block", f"already running (pid {pid}) outside this sweep"))
+        elif status == "damaged":
+            why = (doc or {}).get("error")
+            steps.append(
+                Step(item, "block", f"its run.json is damaged ({why}); delete its folder to rerun")
+            )
         elif status in ("killed", "failed", "stopped") and resume:
             steps.append(Step(item, "resume", f"{status} earlier; resuming from its checkpoint"))
         elif status == "killed":

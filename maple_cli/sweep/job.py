@@ -61,13 +61,14 @@ def make_job(
 
 def run_status(run_dir: Path) -> tuple[str, dict[str, Any] | None]:
     """The sweep's reading of `run_folder.folder_state`: absent | done | failed | running
-    (its process alive) | killed (status running, pid dead; also a folder without a
-    readable run.json: the run died while starting) | stopped (stopped at a checkpoint, or
-    a status this version does not know: resumable)."""
+    (its process alive) | killed (status running, pid dead; also a folder without
+    run.json: the run died while starting) | stopped (stopped at a checkpoint, or a status
+    this version does not know: resumable) | damaged (run.json does not parse: `--resume`
+    would refuse it; the dict then holds only `error`)."""
     st = rf.folder_state(run_dir)
-    state = {"partial": "killed", "unreadable": "killed", "unknown": "stopped"}.get(
-        st.state, st.state
-    )
+    if st.state == "unreadable":
+        return "damaged", {"error": st.why}
+    state = {"partial": "killed", "unknown": "stopped"}.get(st.state, st.state)
     return state, st.info
 
 
