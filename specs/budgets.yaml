@@ -19,7 +19,8 @@ budgets:
       Sized for a laptop CPU (2 cores, one torch thread): 128x128 networks, batch 256,
       learning rate 1e-3 and Polyak rate 5e-3, 1 gradient step per 6 atomic steps (paper:
       1 per 3), a 3000-step warm-up, the high-initial-entropy phase for the first 15 of
-      40 epochs (paper: 200 of 1000). 63k atomic steps, about 24 min here. Measured (seed
+      40 epochs (paper: 200 of 1000). 63k atomic steps, about 10 min here (21 min with task.control_loop:
+      robosuite). Measured (seed
       0, bench/results/learn_lift/learn_lift.json): maple first >= 80% at 54k steps (90%), final 75%
       over 20 episodes; atomic 0% at 52k steps, final 60%.
     # Why lr 1e-3: the temperatures move about lr (in log alpha) per Adam step, and the
