@@ -34,9 +34,7 @@ import torch
 
 from maple_cli import run_folder as rf
 from maple_cli.logging.mcap_log import EpisodeLogger
-from maple_cli.run_folder import RunFolderError as RunFolderError
-from maple_cli.run_folder import check_folder as check_folder
-from maple_cli.run_folder import read_run_file as read_run_file
+from maple_cli.run_folder import RunFolderError, read_run_file
 from maple_cli.spec.reader import YamlProblem, parse_yaml
 from maple_cli.spec.schema import ExperimentSpec
 

@@ -145,7 +145,7 @@ def test_resume_of_a_damaged_run_folder_names_the_file(
 def test_resume_of_a_damaged_checkpoint_names_it(tmp_path: Path) -> None:
     import json
 
-    from maple_cli.runner import RunFolderError
+    from maple_cli.run_folder import RunFolderError
 
     folder = finished_toy_run(tmp_path)
     info = json.loads((folder / "run.json").read_text())

@@ -12,7 +12,8 @@ from toy_pamdp import ToyPAMDP
 
 from maple_cli import run_folder as rf
 from maple_cli.logging.readers import read_episodes
-from maple_cli.runner import Counters, RunFolderError, Runner
+from maple_cli.run_folder import RunFolderError
+from maple_cli.runner import Counters, Runner
 from maple_cli.spec.schema import ExperimentSpec
 
 VOLATILE = ("wall_s", "updates_per_s")

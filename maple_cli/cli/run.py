@@ -116,14 +116,8 @@ def run(
     """Train one (task, baseline, seed): warm-up, epochs of exploration and gradient steps,
     evaluations, checkpoints. Ctrl-C stops after a checkpoint; --resume continues."""
     from maple_cli import run_folder as rf
-    from maple_cli.runner import (
-        RunFolderError,
-        Runner,
-        check_folder,
-        read_run_file,
-        resume_diff,
-        saved_spec,
-    )
+    from maple_cli.run_folder import RunFolderError, check_folder, read_run_file
+    from maple_cli.runner import Runner, resume_diff, saved_spec
     from maple_cli.spec import SpecError
     from maple_cli.spec.loader import locate_errors, resolve_spec
 

@@ -151,7 +151,8 @@ def _osc_torques(work, ids, params, qpos, qvel, qfrc_bias, site_pos, site_mat):
 
 
 _ZERO3 = np.zeros(3)
-"""The arm base's velocity: zero for a base welded to the world (check_supported)."""
+"""The arm base's velocity, which robosuite subtracts: a base welded to the world
+(check_supported) has an all-zero Jacobian, so it is exactly zero."""
 
 
 def _push_histories(robot, action: np.ndarray) -> None:
@@ -225,8 +226,6 @@ class LeanLoop:
         self.jacp = self.work[: 3 * nv].reshape(3, nv)
         self.jacr = self.work[3 * nv : 6 * nv].reshape(3, nv)
         self.full_m = self.work[6 * nv :].reshape(nv, nv)
-        # robosuite subtracts the arm base's velocity: for a base welded to the world body
-        # (check_supported) its Jacobian is all zeros, so that velocity is exactly zero.
         self._bind_observables()
 
     def _bind_observables(self) -> None:
@@ -259,7 +258,6 @@ class LeanLoop:
             f"environment got invalid action dimension -- expected {self.action_dim}, "
             f"got {len(action)}"
         )
-        action = action[: self.action_dim]  # one robot: all of it
         cc = robot.composite_controller
         cc.update_state()
         for part, controller in cc.part_controllers.items():
