@@ -48,6 +48,28 @@ budgets:
         train_steps_per_epoch: 250
         checkpoint_every: 2
       eval: {every: 3, episodes: 10, final_episodes: 20}
+  cpu:
+    description: >-
+      CANDIDATE (issue #14, under search; see docs/cpu_budget.md): MAPLE on one core of a
+      2-core CPU in under two hours. 256x256 networks (paper), batch 256, lr 1e-3, the
+      temperatures at 3e-3, Polyak 5e-3, 1 gradient step per 2 atomic steps, a 3000-step
+      warm-up, the high-initial-entropy phase for the first 20 of 65 epochs. 100k atomic steps.
+    overrides:
+      agent:
+        hidden_sizes: [256, 256]
+        batch_size: 256
+        buffer_size: 400000
+        lr: 1.0e-3
+        alpha_lr: 3.0e-3
+        tau: 5.0e-3
+        high_entropy: {epochs: 20}
+      train:
+        epochs: 65
+        warmup_steps: 3000
+        expl_steps_per_epoch: 1500
+        train_steps_per_epoch: 750
+        checkpoint_every: 5
+      eval: {every: 5, episodes: 10, final_episodes: 20}
   paper:
     description: The spec's own settings (the paper's hyperparameter table).
     overrides: {}

@@ -103,7 +103,9 @@ def numpy_losses(agent, batch: dict, noise: dict, epoch: int) -> dict[str, float
         x2[r], lp2[r] = xr[0], lpr[0]
     oh2 = np.eye(k)[a2]
     q_next = np.minimum(_target(agent, 0, next_obs, oh2, x2), _target(agent, 1, next_obs, oh2, x2))
-    soft_v = q_next - alpha_t * nlp[np.arange(B), a2] - alpha_p * lp2
+    soft_v = q_next
+    if s.backup_entropy:
+        soft_v = soft_v - alpha_t * nlp[np.arange(B), a2] - alpha_p * lp2
     y = s.reward_scale * nb["reward"] + (1 - nb["done"]) * s.gamma * soft_v
     oh = np.eye(k)[nb["action"]]
     q1 = _critic(agent, 0, obs, oh, nb["params"])
@@ -132,10 +134,11 @@ def numpy_losses(agent, batch: dict, noise: dict, epoch: int) -> dict[str, float
     }
 
 
-def _agent(method: str, param_dims: list[int], seed: int = 0):
+def _agent(method: str, param_dims: list[int], seed: int = 0, backup_entropy: bool = True):
     spec = AgentSpec(
         method=method, hidden_sizes=[5, 4], reward_scale=5.0, gamma=0.9, max_calls=4,
         high_entropy={"epochs": 3, "task_factor": 0.9, "param_target": 0.5},
+        backup_entropy=backup_entropy,
     )  # fmt: skip
     agent = make_agent(OBS, param_dims, spec, device=torch.device("cpu"), seed=seed)
     g = torch.Generator().manual_seed(seed + 10)
@@ -168,8 +171,11 @@ def _batch(k: int, d: int, seed: int = 0) -> dict[str, torch.Tensor]:
     [("maple", [1, 2, 2]), ("flat", [1, 2, 2]), ("open_loop", [2, 1, 2]), ("maple", [2])],
 )
 @pytest.mark.parametrize("epoch", [0, 5])
-def test_losses_match_numpy(method: str, param_dims: list[int], epoch: int) -> None:
-    agent = _agent(method, param_dims)
+@pytest.mark.parametrize("backup_entropy", [True, False])
+def test_losses_match_numpy(
+    method: str, param_dims: list[int], epoch: int, backup_entropy: bool
+) -> None:
+    agent = _agent(method, param_dims, backup_entropy=backup_entropy)
     batch = _batch(agent.k, agent.d)
     if method == "open_loop":  # numpy's one-hot needs indices inside max_calls
         batch["call_index"] = batch["call_index"].clamp(max=3)
@@ -179,6 +185,18 @@ def test_losses_match_numpy(method: str, param_dims: list[int], epoch: int) -> N
     for key, value in want.items():
         assert got[key] == pytest.approx(value, rel=1e-4, abs=1e-5), key
     assert want["q1_loss"] != pytest.approx(want["q2_loss"])  # the twins differ
+
+
+def test_backup_entropy_changes_only_the_critic_losses() -> None:
+    """Leaving the entropy out of the target moves the critic losses, nothing else."""
+    on, off = _agent("maple", [1, 2, 2]), _agent("maple", [1, 2, 2], backup_entropy=False)
+    batch = _batch(on.k, on.d)
+    noise = on.draw_noise(B)
+    a = {key: v.item() for key, v in on.losses(batch, 0, noise).items()}
+    b = {key: v.item() for key, v in off.losses(batch, 0, noise).items()}
+    assert a["q1_loss"] != pytest.approx(b["q1_loss"])
+    for key in ("policy_loss", "alpha_task_loss", "alpha_param_loss", "entropy_task"):
+        assert a[key] == b[key], key
 
 
 def test_one_backward_gives_each_network_its_own_gradient() -> None:

@@ -332,3 +332,32 @@ def test_odd_values_never_raise(tmp_path: Path, cli: typer.Typer) -> None:
     health = " ".join(doc["health"])
     assert "seed 'x' is not an integer" in health and "no success_rate" in health
     assert "unknown status '7'" in health
+
+
+def test_kept_records_report_like_the_run_folders(tmp_path: Path) -> None:
+    """bench/keep_runs.py copies a finished run's compact record (not its checkpoints or
+    episode logs, not an unfinished run) and `maple report` reads the copy as the original."""
+    sys.path.insert(0, str(ROOT / "bench"))
+    try:
+        import keep_runs
+    finally:
+        sys.path.pop(0)
+    root = tmp_path / "runs"
+    done = make_run(root, "stack", "Stack", "maple", 0, success=0.75, curve=[1.0, 2.0])
+    (done / "checkpoints").mkdir()
+    (done / "checkpoints" / "latest.pt").write_bytes(b"x")
+    (done / "episodes").mkdir()
+    make_run(root, "stack", "Stack", "maple", 1, success=None, curve=[1.0], status="running")
+    dest = tmp_path / "kept"
+    lines = keep_runs.keep(root, dest)
+    assert lines == [
+        "kept stack/maple/seed_0 (done): run.json, metrics.jsonl, final.json",
+        "skip stack/maple/seed_1 (killed)",
+    ]
+    kept = dest / "stack" / "maple" / "seed_0"
+    assert sorted(p.name for p in kept.iterdir()) == ["final.json", "metrics.jsonl", "run.json"]
+    assert not (dest / "stack" / "maple" / "seed_1").exists()
+    (root / "stack" / "maple" / "seed_1" / "run.json").unlink()
+    a, b = (build_report(*load_runs(d)[:1], d, []) for d in (root, dest))
+    assert a.success == b.success and a.curves == b.curves
+    assert a.success[("Stack", "maple")].mean == pytest.approx(75.0)

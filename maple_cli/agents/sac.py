@@ -8,7 +8,8 @@ expectation over primitives (reference notes section 6):
     L_pi = mean_s sum_a pi_t(a|s) (alpha_p log pi_p(x_a|s,a) + alpha_t log pi_t(a|s)
                                    - min_i Q_i(s, a, x_a)),   x_a ~ pi_p(.|s, a)
 
-and the critic target samples one a' ~ pi_t(.|s') and x' ~ pi_p(.|s', a').
+and the critic target samples one a' ~ pi_t(.|s') and x' ~ pi_p(.|s', a'); with
+agent.backup_entropy false it leaves out the entropy terms (-alpha log pi) of that sample.
 
 Deliberate deviations from the original code: the target critics start as copies of the
 critics (the original left them at a separate random init); every head runs once per batch
@@ -226,7 +227,9 @@ class Agent:
             mean, log_std = self._mean_log_std(self.heads.forward_rows(next_obs, head_idx))
             next_x, next_lp_p = tanh_gaussian(mean, log_std, noise["next_eps"])
             next_q = self.target(next_obs, next_a, next_x).min(0).values
-            soft_v = next_q - alpha_t * next_lp_t - alpha_p * next_lp_p
+            soft_v = next_q
+            if s.backup_entropy:
+                soft_v = soft_v - alpha_t * next_lp_t - alpha_p * next_lp_p
             y = s.reward_scale * reward + (1.0 - done) * s.gamma * soft_v
 
         q = self.critic(obs, action, params)  # [2, B]

@@ -321,6 +321,13 @@ class AgentSpec(Strict):
     """Parameter-policy entropy target; null means -max_a d_a (paper)."""
     high_entropy: EntropySchedule = Field(default_factory=EntropySchedule)
     """The high-initial-entropy phase (paper: the first 200 epochs)."""
+    backup_entropy: bool = True
+    """Whether the critic target carries the entropy bonus (soft Q: the paper and original
+    code). false: the target is r + gamma Q'(s', a', x') and the entropies act on the
+    policies only (jaxrl's `backup_entropy`). The high-entropy phase drives alpha_task to
+    ~17 and the bonus inflates Q to ~1000 per call; after the phase, gamma 0.99 and Polyak
+    averaging need ~10^5 updates to wash that out, so a short budget's task policy ranks the
+    primitives by the bonus's remnants (docs/cpu_budget.md)."""
     logits_clamp: float = Field(10.0, gt=0, le=1000)
     """Task-policy logits are clamped to +-logits_clamp (reference: 10)."""
     log_std_bounds: tuple[

@@ -1,0 +1,108 @@
+"""What the task policy sees, per primitive, at a run's last checkpoint (issue #14, item 1).
+
+    python bench/probe_agent.py runs/search/r1/peg_insertion/maple/seed_100 [--n 4096]
+
+The task policy is trained on, per primitive k, the soft value
+    Q(s, k, x_k) - alpha_p log pi_p(x_k | s, k)        (x_k ~ head k)
+(and its own entropy term). This prints, over the newest `--n` transitions of the replay
+buffer (the states the policy is trained on now): pi_t(k|s), Q(s, k, x_k), the head's entropy
+H_k = -E log pi_p(x_k), the bonus alpha_p H_k, their sum, and the mean stored reward of the
+calls that used k. Heads with few used dimensions (release: none) get the largest H_k, since
+nothing in Q shapes their padded dimensions; the bonus column shows what that is worth.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from maple_cli import run_folder as rf
+from maple_cli.agents import make_agent
+from maple_cli.agents.networks import tanh_gaussian
+from maple_cli.runner import saved_spec
+
+
+def probe(folder: Path, n: int, samples: int = 8) -> dict:
+    spec = saved_spec(folder / rf.SPEC_YAML)
+    state = rf.load_checkpoint(folder)
+    if state is None:
+        raise SystemExit(f"error: {folder}: no checkpoint; give a run folder with checkpoints/")
+    meta = state["agent"]["meta"]
+    k, d = meta["k"], meta["d"]
+    agent = make_agent(meta["obs_dim"], [d] * k, spec.agent, device=torch.device("cpu"), seed=0)
+    agent.load_state_dict(state["agent"])
+    buf = state["buffer"]
+    size = int(buf["size"])
+    ptr = int(buf["ptr"])
+    idx = (ptr - 1 - np.arange(min(n, size))) % max(size, 1)
+    obs = torch.as_tensor(np.asarray(buf["obs"])[idx], dtype=torch.float32)
+    actions = np.asarray(buf["action"])[idx]
+    rewards = np.asarray(buf["reward"])[idx]
+    call = torch.as_tensor(np.asarray(buf["call_index"])[idx].astype(np.int64))
+    alpha_p = float(agent.log_alpha_param.detach().exp())
+    alpha_t = float(agent.log_alpha_task.detach().exp())
+    gen = torch.Generator().manual_seed(0)
+    with torch.no_grad():
+        pi = agent._task_logp(obs, call).exp() if agent.task is not None else torch.ones(len(idx), 1)
+        mean, log_std = agent._mean_log_std(agent.heads(obs))  # [heads, B, d]
+        qs, hs = [], []
+        for _ in range(samples):
+            eps = torch.randn(mean.shape, generator=gen)
+            x, lp = tanh_gaussian(mean, log_std, eps)
+            qs.append(agent.critic.all_primitives(obs, x, frozen=True).min(0).values)
+            hs.append(-lp)
+        q = torch.stack(qs).mean(0)  # [k, B]
+        h = torch.stack(hs).mean(0)
+        q_det = agent.critic.all_primitives(obs, torch.tanh(mean), frozen=True).min(0).values
+    rows = []
+    for a in range(k):
+        mine = actions == a
+        rows.append({
+            "k": a,
+            "pi_t": float(pi[:, a].mean()),
+            "q": float(q[a].mean()),
+            "q_det": float(q_det[a].mean()),
+            "head_entropy": float(h[a].mean()),
+            "bonus": alpha_p * float(h[a].mean()),
+            "soft": float((q[a] + alpha_p * h[a]).mean()),
+            "stored_share": float(mine.mean()),
+            "stored_reward": float(rewards[mine].mean()) if mine.any() else None,
+        })  # fmt: skip
+    return {"run": str(folder), "epoch": state.get("counters", {}).get("epoch"),
+            "alpha_task": alpha_t, "alpha_param": alpha_p, "transitions": len(idx), "rows": rows}  # fmt: skip
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("run", type=Path)
+    ap.add_argument("--n", type=int, default=4096, help="newest transitions probed")
+    ap.add_argument("--names", default="", help="primitive names, comma-separated, in order")
+    ap.add_argument("--json", type=Path, help="also write the numbers here")
+    args = ap.parse_args(argv)
+    torch.set_num_threads(1)
+    out = probe(args.run, args.n)
+    names = args.names.split(",") if args.names else None
+    if names is None:
+        names = list(saved_spec(args.run / rf.SPEC_YAML).library.names)
+    print(f"{out['run']}: alpha_task {out['alpha_task']:.3g}, alpha_param {out['alpha_param']:.3g}, "
+          f"{out['transitions']} newest transitions")  # fmt: skip
+    print("| primitive | pi_t | Q(s,k,x~head) | Q(s,k,tanh mean) | head entropy | alpha_p H | "
+          "Q + alpha_p H | share stored | mean stored reward |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for r in out["rows"]:
+        sr = "-" if r["stored_reward"] is None else f"{r['stored_reward']:.2f}"
+        print(f"| {names[r['k']]} | {r['pi_t']:.2f} | {r['q']:.1f} | {r['q_det']:.1f} | "
+              f"{r['head_entropy']:.1f} | {r['bonus']:.2f} | {r['soft']:.1f} | "
+              f"{100 * r['stored_share']:.0f}% | {sr} |")
+    if args.json:
+        args.json.write_text(json.dumps(out, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

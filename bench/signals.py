@@ -1,0 +1,109 @@
+"""What a run's training did, evaluation by evaluation: the signals issue #14 asks to read.
+
+    python bench/signals.py runs/search/r1/peg_insertion/maple/seed_100 [--out FILE.md]
+
+From metrics.jsonl: success, task reward, both temperatures, both entropies against their
+targets, the critic's mean Q. From the episode logs (training calls, grouped by the
+evaluation window they fall in): each primitive's share of the calls, its mean affordance
+score and how often it scored above 0.5, and how many training episodes succeeded.
+A compact record without episode logs gives the first table only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+from maple_cli.logging.readers import read_calls, read_episodes
+
+
+def metrics_table(rows: list[dict]) -> list[str]:
+    out = [
+        "| epoch | atomic steps | success | reward /100 | alpha_task | alpha_param "
+        "| H_task (target) | H_param (target) | Q mean |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lo = r.get("losses", {})
+        out.append(
+            f"| {r['epoch']} | {r['atomic_steps']} | {100 * r['success_rate']:.0f}% "
+            f"| {r['reward_norm']:.1f} | {r.get('alpha_task', 0):.3g} | {r.get('alpha_param', 0):.3g} "
+            f"| {lo.get('entropy_task', 0):.2f} ({lo.get('target_entropy_task', 0):.2f}) "
+            f"| {lo.get('entropy_param', 0):.2f} ({lo.get('target_entropy_param', 0):.2f}) "
+            f"| {lo.get('q_mean', 0):.1f} |"
+        )
+    return out
+
+
+def training_table(run: Path, eval_epochs: list[int]) -> list[str]:
+    """Per window of epochs ending at each evaluation: primitive shares and scores."""
+    calls = [c for c in read_calls(run, ("train",)) if not c.get("discard")]
+    episodes = read_episodes(run, ("train",)).episodes
+    if not calls:
+        return ["(no training calls logged)"]
+    names = sorted({c["primitive"] for c in calls})
+
+    def window(epoch: int) -> int:
+        for e in eval_epochs:
+            if epoch <= e:
+                return e
+        return eval_epochs[-1] if eval_epochs else epoch
+
+    by_w: dict[int, list[dict]] = defaultdict(list)
+    for c in calls:
+        by_w[window(int(c.get("epoch", 0)))].append(c)
+    succ: dict[int, list[bool]] = defaultdict(list)
+    for e in episodes:
+        succ[window(int(e.get("epoch", 0)))].append(bool(e.get("success")))
+    head = "| up to epoch | calls | " + " | ".join(
+        f"{n}: share, mean score, >0.5" for n in names
+    ) + " | train episodes solved |"
+    out = [head, "|" + "---|" * (len(names) + 3)]
+    for w in sorted(by_w):
+        cs = by_w[w]
+        cells = []
+        for n in names:
+            mine = [c for c in cs if c["primitive"] == n]
+            if not mine:
+                cells.append("0%")
+                continue
+            sc = [float(c.get("affordance", 1.0)) for c in mine]
+            cells.append(
+                f"{100 * len(mine) / len(cs):.0f}%, {sum(sc) / len(sc):.2f}, "
+                f"{100 * sum(s > 0.5 for s in sc) / len(sc):.0f}%"
+            )
+        s = succ.get(w, [])
+        out.append(f"| {w} | {len(cs)} | " + " | ".join(cells) + f" | {sum(s)}/{len(s)} |")
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("runs", type=Path, nargs="+", help="run folders")
+    ap.add_argument("--out", type=Path, help="write the tables here (markdown) as well")
+    args = ap.parse_args(argv)
+    text: list[str] = []
+    for run in args.runs:
+        path = run / "metrics.jsonl"
+        if not path.is_file():
+            print(f"error: {path}: no metrics.jsonl; give a run folder", file=sys.stderr)
+            return 2
+        rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+        text += [f"### {run}", "", *metrics_table(rows), ""]
+        text += [*training_table(run, [int(r["epoch"]) for r in rows]), ""]
+        final = run / "final.json"
+        if final.is_file():
+            f = json.loads(final.read_text())
+            text.append(f"final: success {f.get('success_rate')}, reward {f.get('reward_norm')}")
+            text.append("")
+    print("\n".join(text))
+    if args.out:
+        args.out.write_text("\n".join(text) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
