@@ -21,3 +21,16 @@ baselines:
     description: MAPLE with the atomic primitive removed from the library.
     overrides:
       library: {exclude: [atomic]}
+  # Ablations (paper, "Ablation Study"; run on PickPlaceCan there).
+  no_aff:
+    description: MAPLE without the affordance term (affordances.scale 0).
+    overrides:
+      affordances: {scale: 0.0}
+  no_reach:
+    description: MAPLE with the reach primitive removed from the library.
+    overrides:
+      library: {exclude: [reach]}
+  no_grasp:
+    description: MAPLE with the grasp primitive removed from the library.
+    overrides:
+      library: {exclude: [grasp]}

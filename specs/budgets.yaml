@@ -50,10 +50,17 @@ budgets:
       eval: {every: 3, episodes: 10, final_episodes: 20}
   cpu:
     description: >-
-      CANDIDATE (issue #14, under search; see docs/cpu_budget.md): MAPLE on one core of a
-      2-core CPU in under two hours. 256x256 networks (paper), batch 256, lr 1e-3, the
+      CANDIDATE, under search (issue #14; docs/cpu_budget.md): MAPLE on one core of this
+      2-core machine in under two hours. 256x256 networks (paper), batch 256, lr 1e-3, the
       temperatures at 3e-3, Polyak 5e-3, 1 gradient step per 2 atomic steps, a 3000-step
-      warm-up, the high-initial-entropy phase for the first 20 of 65 epochs. 100k atomic steps.
+      warm-up, the high-initial-entropy phase for the first 20 of 130 epochs, and no entropy
+      bonus in the critic's target (agent.backup_entropy false). 200k atomic steps, about
+      80 min per run with two runs side by side. Measured on search seed 100 only so far.
+    # Why backup_entropy false: holding the task entropy near its maximum in the phase takes
+    # alpha_task ~17, the bonus then inflates Q to ~1000 per call, and washing that out
+    # after the phase takes ~140k updates at gamma 0.99 and tau 5e-3: the task policy
+    # collapsed onto atomic/release on the critic's leftovers (search/r1). Without it, Q
+    # stays on the task's scale (search/r2).
     overrides:
       agent:
         hidden_sizes: [256, 256]
@@ -62,9 +69,10 @@ budgets:
         lr: 1.0e-3
         alpha_lr: 3.0e-3
         tau: 5.0e-3
+        backup_entropy: false
         high_entropy: {epochs: 20}
       train:
-        epochs: 65
+        epochs: 130
         warmup_steps: 3000
         expl_steps_per_epoch: 1500
         train_steps_per_epoch: 750

@@ -257,7 +257,7 @@ def test_runner_learns_the_toy_task(tmp_path: Path) -> None:
 
 
 # ------------------------------------------------------------------ real robosuite Lift
-BASELINES = ("maple", "atomic", "flat", "open_loop", "non_atomic")
+BASELINES = ("maple", "atomic", "flat", "open_loop", "non_atomic", "no_aff", "no_reach", "no_grasp")
 SHORT = [
     "task.horizon=60",
     "train.warmup_steps=60",

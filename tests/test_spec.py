@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[1]
 TASK_SPECS = sorted(
     p for p in (ROOT / "specs").glob("*.yaml") if p.stem not in {"defaults", "baselines", "budgets"}
 )
-BASELINES = ["maple", "atomic", "flat", "open_loop", "non_atomic"]
+BASELINES = ["maple", "atomic", "flat", "open_loop", "non_atomic", "no_aff", "no_reach", "no_grasp"]
 
 
 def maple(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess[str]:
@@ -50,6 +50,12 @@ def test_every_task_resolves_under_every_baseline(spec_path: Path, baseline: str
         assert names == ["atomic"] and spec.affordances.scale == 0
     elif baseline == "non_atomic":
         assert "atomic" not in names and len(names) >= 2
+    elif baseline in ("no_reach", "no_grasp"):
+        full = load_spec(spec_path).library.names
+        gone = baseline.removeprefix("no_")
+        assert names == [n for n in full if n != gone] and spec.affordances.scale == 15.0
+    elif baseline == "no_aff":
+        assert names == load_spec(spec_path).library.names and spec.affordances.scale == 0
     else:
         assert names[0] == "atomic"
         assert spec.affordances.scale == 15.0

@@ -42,7 +42,7 @@ def spec_show(
     spec: Path = typer.Argument(..., help="A task spec, e.g. specs/lift.yaml."),
     baseline: str = typer.Option("maple", "--baseline", "-b", help="Baseline from baselines.yaml."),
     budget: str = typer.Option(
-        "quick", "--budget", help="smoke | quick | paper (budgets.yaml); quick, as maple run."
+        "quick", "--budget", help="smoke | quick | cpu | paper (budgets.yaml); quick, as maple run."
     ),
     sets: list[str] = typer.Option([], "--set", help="Override: dotted.key=VALUE (repeatable)."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON instead of YAML."),

@@ -24,9 +24,12 @@ METHOD_NAMES = {
     "flat": "Flat",
     "open_loop": "Open Loop",
     "non_atomic": "MAPLE (Non-Atomic)",
+    "no_aff": "MAPLE (No Aff)",
+    "no_reach": "MAPLE (No Reach)",
+    "no_grasp": "MAPLE (No Grasp)",
     "maple": "MAPLE",
 }
-"""The paper's row order, MAPLE last."""
+"""The paper's row order, MAPLE last (the ablations of its "Ablation Study" before it)."""
 
 
 def method_name(baseline: str) -> str:

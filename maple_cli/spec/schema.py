@@ -456,7 +456,7 @@ class BaselinesFile(Strict):
 
 
 class BudgetsFile(Strict):
-    """Named training budgets (smoke, quick, paper) as overrides (specs/budgets.yaml)."""
+    """Named training budgets (smoke, quick, cpu, paper) as overrides (specs/budgets.yaml)."""
 
     budgets: dict[str, BaselineSpec]
 
