@@ -58,8 +58,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--all", action="store_true", help="also runs that did not finish")
     args = ap.parse_args(argv)
     if not args.runs.is_dir():
-        print(f"error: {args.runs}: no such runs folder; give the folder `maple run "
-              "--runs-dir` wrote", file=sys.stderr)
+        print(
+            f"error: {args.runs}: no such runs folder; give the folder `maple run "
+            "--runs-dir` wrote",
+            file=sys.stderr,
+        )
         return 2
     lines = keep(args.runs, args.dest, args.all)
     print("\n".join(lines) if lines else f"no run folders under {args.runs}")

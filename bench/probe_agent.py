@@ -48,7 +48,9 @@ def probe(folder: Path, n: int, samples: int = 8) -> dict:
     alpha_t = float(agent.log_alpha_task.detach().exp())
     gen = torch.Generator().manual_seed(0)
     with torch.no_grad():
-        pi = agent._task_logp(obs, call).exp() if agent.task is not None else torch.ones(len(idx), 1)
+        pi = (
+            agent._task_logp(obs, call).exp() if agent.task is not None else torch.ones(len(idx), 1)
+        )
         mean, log_std = agent._mean_log_std(agent.heads(obs))  # [heads, B, d]
         qs, hs = [], []
         for _ in range(samples):
@@ -73,8 +75,14 @@ def probe(folder: Path, n: int, samples: int = 8) -> dict:
             "stored_share": float(mine.mean()),
             "stored_reward": float(rewards[mine].mean()) if mine.any() else None,
         })  # fmt: skip
-    return {"run": str(folder), "epoch": state.get("counters", {}).get("epoch"),
-            "alpha_task": alpha_t, "alpha_param": alpha_p, "transitions": len(idx), "rows": rows}  # fmt: skip
+    return {
+        "run": str(folder),
+        "epoch": state.get("counters", {}).get("epoch"),
+        "alpha_task": alpha_t,
+        "alpha_param": alpha_p,
+        "transitions": len(idx),
+        "rows": rows,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -89,16 +97,22 @@ def main(argv: list[str] | None = None) -> int:
     names = args.names.split(",") if args.names else None
     if names is None:
         names = list(saved_spec(args.run / rf.SPEC_YAML).library.names)
-    print(f"{out['run']}: alpha_task {out['alpha_task']:.3g}, alpha_param {out['alpha_param']:.3g}, "
-          f"{out['transitions']} newest transitions")  # fmt: skip
-    print("| primitive | pi_t | Q(s,k,x~head) | Q(s,k,tanh mean) | head entropy | alpha_p H | "
-          "Q + alpha_p H | share stored | mean stored reward |")
+    print(
+        f"{out['run']}: alpha_task {out['alpha_task']:.3g}, "
+        f"alpha_param {out['alpha_param']:.3g}, {out['transitions']} newest transitions"
+    )
+    print(
+        "| primitive | pi_t | Q(s,k,x~head) | Q(s,k,tanh mean) | head entropy | alpha_p H | "
+        "Q + alpha_p H | share stored | mean stored reward |"
+    )
     print("|---|---|---|---|---|---|---|---|---|")
     for r in out["rows"]:
         sr = "-" if r["stored_reward"] is None else f"{r['stored_reward']:.2f}"
-        print(f"| {names[r['k']]} | {r['pi_t']:.2f} | {r['q']:.1f} | {r['q_det']:.1f} | "
-              f"{r['head_entropy']:.1f} | {r['bonus']:.2f} | {r['soft']:.1f} | "
-              f"{100 * r['stored_share']:.0f}% | {sr} |")
+        print(
+            f"| {names[r['k']]} | {r['pi_t']:.2f} | {r['q']:.1f} | {r['q_det']:.1f} | "
+            f"{r['head_entropy']:.1f} | {r['bonus']:.2f} | {r['soft']:.1f} | "
+            f"{100 * r['stored_share']:.0f}% | {sr} |"
+        )
     if args.json:
         args.json.write_text(json.dumps(out, indent=1))
     return 0

@@ -30,7 +30,8 @@ def metrics_table(rows: list[dict]) -> list[str]:
         lo = r.get("losses", {})
         out.append(
             f"| {r['epoch']} | {r['atomic_steps']} | {100 * r['success_rate']:.0f}% "
-            f"| {r['reward_norm']:.1f} | {r.get('alpha_task', 0):.3g} | {r.get('alpha_param', 0):.3g} "
+            f"| {r['reward_norm']:.1f} | {r.get('alpha_task', 0):.3g} "
+            f"| {r.get('alpha_param', 0):.3g} "
             f"| {lo.get('entropy_task', 0):.2f} ({lo.get('target_entropy_task', 0):.2f}) "
             f"| {lo.get('entropy_param', 0):.2f} ({lo.get('target_entropy_param', 0):.2f}) "
             f"| {lo.get('q_mean', 0):.1f} |"
@@ -58,9 +59,11 @@ def training_table(run: Path, eval_epochs: list[int]) -> list[str]:
     succ: dict[int, list[bool]] = defaultdict(list)
     for e in episodes:
         succ[window(int(e.get("epoch", 0)))].append(bool(e.get("success")))
-    head = "| up to epoch | calls | " + " | ".join(
-        f"{n}: share, mean score, >0.5" for n in names
-    ) + " | train episodes solved |"
+    head = (
+        "| up to epoch | calls | "
+        + " | ".join(f"{n}: share, mean score, >0.5" for n in names)
+        + " | train episodes solved |"
+    )
     out = [head, "|" + "---|" * (len(names) + 3)]
     for w in sorted(by_w):
         cs = by_w[w]

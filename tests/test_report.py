@@ -361,3 +361,39 @@ def test_kept_records_report_like_the_run_folders(tmp_path: Path) -> None:
     a, b = (build_report(*load_runs(d)[:1], d, []) for d in (root, dest))
     assert a.success == b.success and a.curves == b.curves
     assert a.success[("Stack", "maple")].mean == pytest.approx(75.0)
+
+
+def test_medoid_is_the_sketch_closest_to_the_others() -> None:
+    from maple_cli.report.compositionality import medoid
+
+    sk = [["grasp", "reach", "release"], ["grasp", "reach"], ["push"], ["grasp", "reach"]]
+    # distances to the others: 1+3+1=5, 1+2+0=3, 3+2+2=7, 3 (tie with index 1: earliest wins)
+    assert medoid(sk) == (1, 3)
+    # atomic calls are unique tokens, as in f_comp: two "atomic" never match
+    assert medoid([["atomic"], ["atomic"], ["reach"]]) == (0, 2)
+    with pytest.raises(ValueError):
+        medoid([])
+
+
+def test_sketch_command(tmp_path: Path) -> None:
+    from maple_cli.cli import app
+
+    root = tmp_path / "runs"
+    sk = [["grasp", "reach", "release"], ["grasp", "reach"], ["push"], ["grasp", "reach"]]
+    run = make_run(root, "can", "PickPlaceCan", "maple", 0, success=0.75, curve=[1.0],
+                   sketches=sk, successes=[True, True, False, True])  # fmt: skip
+    r = CliRunner().invoke(app, ["sketch", str(run), "--json"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    # the push episode failed, so it is not a candidate: index 1 of the solved three
+    assert doc["sketch"] == ["grasp", "reach"] and doc["solved"] == 3
+    assert doc["total_distance"] == 1 and doc["source"] == "final.json"
+    none = make_run(root, "can", "PickPlaceCan", "maple", 1, success=0.0, curve=[1.0],
+                    sketches=[["push"]], successes=[False])  # fmt: skip
+    for args, message in [
+        ([str(none)], "no solved episode"),
+        ([str(tmp_path / "nowhere")], "no such folder"),
+        ([str(root)], "no run.json"),
+    ]:
+        r = CliRunner().invoke(app, ["sketch", *args])
+        assert r.exit_code == 2 and message in r.output, r.output

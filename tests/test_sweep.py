@@ -72,7 +72,8 @@ def test_dry_run_json_lists_the_grid(tmp_path: Path) -> None:
     )
     assert not any(tmp_path.iterdir()), "a dry run writes nothing"
 
-    # No SPECS: every task spec of specs/, the paper grid (8 tasks x 5 methods + 3 ablations x 5 seeds).
+    # No SPECS: every task spec of specs/, the paper grid (8 tasks x (5 methods + 3
+    # ablations) x 5 seeds).
     res = sweep("--seeds", "0-4", "--dry-run", "--json", "--runs-dir", str(tmp_path))
     assert res.returncode == 0, res.stderr
     doc = json.loads(res.stdout)

@@ -149,7 +149,44 @@ def episodes(
     stdout.print(t)
 
 
+def sketch(
+    run: Path = typer.Argument(
+        ..., help="A finished run folder, e.g. runs/pick_place_can/maple/seed_0."
+    ),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
+) -> None:
+    """The run's task sketch: of its final evaluation's solved episodes, the sketch with the
+    lowest total edit distance to the others (the paper's sketch for transfer)."""
+    from maple_cli import run_folder as rf
+    from maple_cli.report.compositionality import medoid, show
+    from maple_cli.report.load import load_runs
+
+    if not run.is_dir():
+        what = "is a file, not a folder" if run.exists() else "no such folder"
+        fail([f"{run}: {what}; pass a run folder like runs/pick_place_can/maple/seed_0"])
+    if not (run / rf.RUN_JSON).is_file():
+        fail([f"{run}: no run.json; pass one run's folder (<runs>/<name>/<baseline>/seed_<n>)"])
+    runs, _ = load_runs(run)
+    mine = [r for r in runs if r.path.resolve() == run.resolve()]
+    if not mine:
+        fail([f"{run}: not a readable run folder; see `maple report {run}` for why"])
+    solved, source = mine[0].solved_eval_sketches()
+    if not solved:
+        fail([f"{run}: no solved episode in its final evaluation ({source}); a sketch needs "
+              "at least one success: train longer or pick another run"])  # fmt: skip
+    i, total = medoid(solved)
+    doc = {"run": str(run), "sketch": solved[i], "source": source, "solved": len(solved),
+           "total_distance": total}  # fmt: skip
+    if as_json:
+        emit_json(doc)
+        return
+    stdout.print(show(solved[i]), markup=False, soft_wrap=True)
+    stderr.print(f"medoid of {len(solved)} solved sketches ({source}); total edit distance "
+                 f"{total}", markup=False, soft_wrap=True)  # fmt: skip
+
+
 def register(app: typer.Typer) -> None:
     """Add this module's commands to the app."""
     app.command("report")(report)
     app.command("episodes")(episodes)
+    app.command("sketch")(sketch)

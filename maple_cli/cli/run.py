@@ -101,7 +101,9 @@ def run(
     seed: int | None = typer.Option(
         None, "--seed", min=0, max=MAX_SEED, help="Overrides the spec's seed."
     ),
-    budget: str = typer.Option("quick", "--budget", help="smoke | quick | cpu | paper (budgets.yaml)."),
+    budget: str = typer.Option(
+        "quick", "--budget", help="smoke | quick | cpu | paper (budgets.yaml)."
+    ),
     sets: list[str] = typer.Option([], "--set", help="Override: dotted.key=VALUE (repeatable)."),
     runs_dir: Path = typer.Option(Path("runs"), "--runs-dir", help="Root of the run folders."),
     resume: bool = typer.Option(False, "--resume", help="Continue from the last checkpoint."),

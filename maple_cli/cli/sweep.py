@@ -26,7 +26,9 @@ def sweep(
     ),
     baselines: str = typer.Option("all", "--baselines", help="all, or names: maple,atomic."),
     seeds: str = typer.Option("0", "--seeds", help="Seeds: a range 0-4 or a list 0,3."),
-    budget: str = typer.Option("quick", "--budget", help="smoke | quick | cpu | paper (budgets.yaml)."),
+    budget: str = typer.Option(
+        "quick", "--budget", help="smoke | quick | cpu | paper (budgets.yaml)."
+    ),
     sets: list[str] = typer.Option([], "--set", help="Override for every run: key=VALUE."),
     runs_dir: Path = typer.Option(Path("runs"), "--runs-dir", help="Root of the run folders."),
     workers: int = typer.Option(

@@ -54,3 +54,18 @@ def show(sketch: Sequence[str], arrow: str = " → ") -> str:
         k = len(list(run))
         parts.append(f"{name}×{k}" if k > 1 else name)
     return arrow.join(parts) if parts else "(empty)"
+
+
+def medoid(sketches: Sequence[Sequence[str]], atomic: Collection[str] = ATOMIC) -> tuple[int, int]:
+    """(index, total distance) of the sketch with the lowest total edit distance to the
+    others, over the tokens f_comp uses (paper, task-sketch transfer: the sketch extracted
+    from a run); ties go to the earliest. Raises ValueError on an empty list."""
+    if not sketches:
+        raise ValueError("no sketches to choose from")
+    toks = [tokens(s, i, atomic) for i, s in enumerate(sketches)]
+    totals = [
+        sum(levenshtein(toks[i], toks[j]) for j in range(len(toks)) if j != i)
+        for i in range(len(toks))
+    ]
+    best = min(range(len(totals)), key=lambda i: (totals[i], i))
+    return best, totals[best]
