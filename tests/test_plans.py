@@ -112,3 +112,19 @@ def test_plan_errors_are_collected(tmp_path: Path) -> None:
         load_plan(plan, env)
     env.close()
     assert len(exc.value.errors) == 2
+
+
+def test_pick_place_bread_transfer_task() -> None:
+    """The transfer target (issue #15): PickPlaceCan's bins with the loaf, its own points,
+    and its plan solving seeded episodes (60% over seeds 1-20; seeds 2-3 are solved)."""
+    spec = load_spec(ROOT / "specs/transfer/pick_place_bread.yaml")
+    assert spec.task.env == "PickPlaceBread" and spec.name == "pick_place_bread"
+    assert spec.affordances.groups["grasp"].keypoints[0].object == "bread"
+    env = build_env(spec)
+    points = env.env.maple_points()
+    assert set(points) == {"bread", "bin2", "bread_target"}
+    assert points["bread"][1] < 0 < points["bread_target"][1]  # from bin 1 to bin 2
+    plan = load_plan(ROOT / "specs/transfer/plans/pick_place_bread.yaml", env)
+    out = summarize(run_plan(env, plan, 2, seed=2))
+    env.close()
+    assert out["success_rate"] == 1.0, out

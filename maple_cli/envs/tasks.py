@@ -1,4 +1,5 @@
-"""The six robosuite tasks, configured as the reference, with maple's task interface.
+"""The six robosuite tasks of the paper's table, and PickPlaceBread (its transfer target),
+configured as the reference, with maple's task interface.
 
 Each class subclasses the robosuite 1.5 task and adds `maple_points()` (named world positions
 for keypoints and plans) and `maple_yaws()` (object yaw about world z). Where robosuite 1.5
@@ -12,9 +13,9 @@ has no constructor argument for a reference setting, the subclass sets it:
 - Wipe: 150 markers (robosuite: 100), table top at z 0.8 centred at x = 0.05 (robosuite:
   z 0.9 at x = 0.15) so that the reference's Wipe bounds cover the marked area, and no early
   termination (the PAMDP keeps its own budget and never ends an episode on success).
-- PickPlaceCan: both bins moved from robosuite's x = 0.1 to x = 0.0 (bin1 (0, -0.25, 0.8),
-  bin2 (0, 0.28, 0.8)), centred on the reference's bounds x in [-0.15, 0.15], so that the
-  can's spawn area and its target quadrant lie inside them.
+- PickPlaceCan, PickPlaceBread: both bins moved from robosuite's x = 0.1 to x = 0.0 (bin1
+  (0, -0.25, 0.8), bin2 (0, 0.28, 0.8)), centred on the reference's bounds x in [-0.15, 0.15], so that the
+  object's spawn area and its target quadrant lie inside them.
 - Door: robosuite's layout, but the latch handle's bar stands 4 cm further out from the door
   panel (14 cm instead of 10): with the gripper pointing down, as the reference's
   position-only controller holds it, the Panda hand (about 20 cm wide across its fingers)
@@ -31,7 +32,7 @@ import numpy as np
 from robosuite.environments.manipulation.door import Door
 from robosuite.environments.manipulation.lift import Lift
 from robosuite.environments.manipulation.nut_assembly import NutAssemblyRound
-from robosuite.environments.manipulation.pick_place import PickPlaceCan
+from robosuite.environments.manipulation.pick_place import PickPlaceBread, PickPlaceCan
 from robosuite.environments.manipulation.stack import Stack
 from robosuite.environments.manipulation.wipe import DEFAULT_WIPE_CONFIG, Wipe
 from robosuite.models.objects import BoxObject
@@ -171,12 +172,13 @@ class MapleDoor(MapleTask, Door):
         return {"hinge": float(self.sim.data.qpos[self.hinge_qpos_addr])}
 
 
-class MaplePickPlaceCan(MapleTask, PickPlaceCan):
-    """PickPlaceCan (robosuite's bins). `bin2` is the centre of the target bin, `can_target`
-    the centre of the quadrant robosuite's success test wants the can in."""
+class _MaplePickPlaceOne(MapleTask):
+    """A one-object PickPlace (robosuite's bins, moved as the module docstring says).
+    `bin2` is the centre of the target bin, `<object>_target` the centre of the quadrant
+    robosuite's success test wants the object in."""
 
-    point_names = ("can", "bin2", "can_target")
-    yaw_names = ("can",)
+    obj = "Can"
+    """robosuite's object name (Can, Bread)."""
 
     def __init__(self, **kwargs) -> None:
         kwargs.setdefault("bin1_pos", (0.0, -0.25, 0.8))
@@ -184,15 +186,32 @@ class MaplePickPlaceCan(MapleTask, PickPlaceCan):
         super().__init__(**kwargs)
 
     def maple_points(self) -> dict[str, np.ndarray]:
-        can = self.obj_body_id["Can"]
+        name = self.obj.lower()
         return {
-            "can": self._body_pos(can),
+            name: self._body_pos(self.obj_body_id[self.obj]),
             "bin2": np.array(self.bin2_pos, dtype=float),
-            "can_target": np.array(self.target_bin_placements[self.object_id], dtype=float),
+            f"{name}_target": np.array(self.target_bin_placements[self.object_id], dtype=float),
         }
 
     def maple_yaws(self) -> dict[str, float]:
-        return {"can": self._body_yaw(self.obj_body_id["Can"])}
+        return {self.obj.lower(): self._body_yaw(self.obj_body_id[self.obj])}
+
+
+class MaplePickPlaceCan(_MaplePickPlaceOne, PickPlaceCan):
+    """PickPlaceCan: the can into its quadrant of bin 2."""
+
+    point_names = ("can", "bin2", "can_target")
+    yaw_names = ("can",)
+    obj = "Can"
+
+
+class MaplePickPlaceBread(_MaplePickPlaceOne, PickPlaceBread):
+    """PickPlaceBread (issue #15's transfer target): the loaf into its own quadrant of bin 2,
+    the same bins as PickPlaceCan."""
+
+    point_names = ("bread", "bin2", "bread_target")
+    yaw_names = ("bread",)
+    obj = "Bread"
 
 
 class MapleNutAssemblyRound(MapleTask, NutAssemblyRound):
@@ -272,6 +291,7 @@ TASKS: dict[str, type] = {
     "Stack": MapleStack,
     "Door": MapleDoor,
     "PickPlaceCan": MaplePickPlaceCan,
+    "PickPlaceBread": MaplePickPlaceBread,
     "NutAssemblyRound": MapleNutAssemblyRound,
     "Wipe": MapleWipe,
 }
