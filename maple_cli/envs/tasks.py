@@ -14,8 +14,8 @@ has no constructor argument for a reference setting, the subclass sets it:
   z 0.9 at x = 0.15) so that the reference's Wipe bounds cover the marked area, and no early
   termination (the PAMDP keeps its own budget and never ends an episode on success).
 - PickPlaceCan, PickPlaceBread: both bins moved from robosuite's x = 0.1 to x = 0.0 (bin1
-  (0, -0.25, 0.8), bin2 (0, 0.28, 0.8)), centred on the reference's bounds x in [-0.15, 0.15], so that the
-  object's spawn area and its target quadrant lie inside them.
+  (0, -0.25, 0.8), bin2 (0, 0.28, 0.8)), centred on the reference's bounds x in
+  [-0.15, 0.15], so that the object's spawn area and its target quadrant lie inside them.
 - Door: robosuite's layout, but the latch handle's bar stands 4 cm further out from the door
   panel (14 cm instead of 10): with the gripper pointing down, as the reference's
   position-only controller holds it, the Panda hand (about 20 cm wide across its fingers)
