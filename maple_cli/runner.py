@@ -88,6 +88,8 @@ class EpisodeResult:
     ret: float = 0.0
     success: bool = False
     sketch: list[str] = field(default_factory=list)
+    call_steps: list[int] = field(default_factory=list)
+    """Atomic steps of each call of the sketch (the skill maps' segment widths)."""
 
 
 @dataclass
@@ -508,6 +510,7 @@ class Runner:
             res.ret += float(r)
             res.success = res.success or bool(info["task_success_any"])
             res.sketch.append(str(info["primitive"]))
+            res.call_steps.append(int(info["atomic_steps"]))
             res.calls += 1
             obs = next_obs
             if done:
@@ -589,6 +592,7 @@ class Runner:
                     "episodes": n,
                     "atomic_steps": c.atomic_steps,
                     "sketches": [r.sketch for r in results],
+                    "call_steps": [r.call_steps for r in results],
                     "successes": [r.success for r in results],
                     "epoch": epoch,
                     "wall_s": row["wall_s"],

@@ -397,3 +397,36 @@ def test_sketch_command(tmp_path: Path) -> None:
     ]:
         r = CliRunner().invoke(app, ["sketch", *args])
         assert r.exit_code == 2 and message in r.output, r.output
+
+
+def test_skill_maps_from_final_call_steps(tmp_path: Path) -> None:
+    """A skill map per (task, method) with solved final episodes that carry call_steps; a
+    record without call_steps (older runs) gets none, and the report says nothing false."""
+    from maple_cli.cli import app
+
+    root = tmp_path / "runs"
+    for seed in (0, 1):
+        d = make_run(root, "lift", "Lift", "maple", seed, success=0.5, curve=[1.0, 2.0],
+                     sketches=[["grasp", "reach", "atomic"], ["push"]],
+                     successes=[True, False])  # fmt: skip
+        final = json.loads((d / "final.json").read_text())
+        final["call_steps"] = [[14 + seed, 15, 1], [9]]
+        (d / "final.json").write_text(json.dumps(final))
+    make_run(root, "stack", "Stack", "maple", 0, success=1.0, curve=[3.0])  # no call_steps
+    loaded, warnings = load_runs(root)
+    rep = build_report(loaded, root, warnings)
+    rows = rep.skills[("Lift", "maple")]
+    assert [(r.seed, r.sketch, r.steps) for r in rows] == [
+        (0, ["grasp", "reach", "atomic"], [14, 15, 1]),
+        (1, ["grasp", "reach", "atomic"], [15, 15, 1]),
+    ]
+    assert ("Stack", "maple") not in rep.skills
+    out = tmp_path / "out"
+    r = CliRunner().invoke(app, ["report", str(root), "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    png = out / "skills_Lift_maple.png"
+    assert png.is_file() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not list(out.glob("skills_Stack*"))
+    md = (out / "report.md").read_text()
+    assert "## Skill maps" in md and "(skills_Lift_maple.png)" in md
+    assert "Skill maps: " in r.output

@@ -305,6 +305,9 @@ def check_lift_run(final: dict, rows: list[dict], spec: ExperimentSpec, folder: 
     assert losses["q1_loss"] != losses["q2_loss"]  # twin critics, initialised apart
     library = set(spec.library.names)
     assert {n for s in final["sketches"] for n in s} <= library
+    # the skill maps' widths: one count per call, each call at least one atomic step
+    assert [len(s) for s in final["call_steps"]] == [len(s) for s in final["sketches"]]
+    assert all(n >= 1 and sum(s) <= spec.task.horizon for s in final["call_steps"] for n in s)
     if spec.baseline == "atomic":
         assert library == {"atomic"}
     if spec.baseline == "non_atomic":

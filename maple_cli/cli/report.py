@@ -20,13 +20,14 @@ FORMATS = ("table", "markdown", "csv", "json")
 def _write_report(rep, folder: Path) -> list[Path]:
     """report.md/.json/.csv and the PNGs, all or none: written in a temporary folder inside
     `folder`, then renamed into place. Returns the figures' final paths."""
-    from maple_cli.report.plots import plot_all
+    from maple_cli.report.plots import plot_all, plot_skill_maps
     from maple_cli.report.render import to_csv, to_json, to_markdown
 
     folder.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=".report-", dir=folder))
     try:
-        figures = [folder / f.name for f in plot_all(rep.curves, rep.tasks, rep.methods, tmp)]
+        made = plot_all(rep.curves, rep.tasks, rep.methods, tmp) + plot_skill_maps(rep.skills, tmp)
+        figures = [folder / f.name for f in made]
         (tmp / "report.md").write_text(to_markdown(rep, figures, base=folder))
         (tmp / "report.json").write_text(to_json(rep, figures))
         (tmp / "report.csv").write_text(to_csv(rep))

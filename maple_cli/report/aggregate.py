@@ -77,6 +77,33 @@ class Sketches:
 
 
 @dataclass
+class SkillRow:
+    """One solved episode of a final evaluation: its primitives and their atomic steps."""
+
+    seed: int
+    sketch: list[str]
+    steps: list[int]
+
+
+def skill_rows(runs: list[Run], col: dict[str, str]) -> dict[tuple[str, str], list[SkillRow]]:
+    """Solved final-evaluation episodes per (task, method), from final.json (records
+    without call_steps, written before it existed, are left out)."""
+    out: dict[tuple[str, str], list[SkillRow]] = defaultdict(list)
+    for r in sorted(runs, key=lambda r: r.seed):
+        f = r.final or {}
+        sk, st, ok = f.get("sketches"), f.get("call_steps"), f.get("successes")
+        if not (isinstance(sk, list) and isinstance(st, list) and isinstance(ok, list)):
+            continue
+        for names, steps, solved in zip(sk, st, ok, strict=False):
+            ok_row = solved is True and isinstance(names, list) and isinstance(steps, list)
+            if ok_row and len(names) == len(steps) and all(isinstance(n, int) for n in steps):
+                out[(col[r.label], r.baseline)].append(
+                    SkillRow(r.seed, [str(n) for n in names], [int(n) for n in steps])
+                )
+    return dict(out)
+
+
+@dataclass
 class Report:
     root: Path
     runs: list[Run]
@@ -88,6 +115,9 @@ class Report:
     curves: dict[str, dict[str, Curve]] = field(default_factory=dict)
     fcomp: dict[tuple[str, str], Stat] = field(default_factory=dict)
     sketches: dict[tuple[str, str], Sketches] = field(default_factory=dict)
+    skills: dict[tuple[str, str], list[SkillRow]] = field(default_factory=dict)
+    """Per (task, method): the solved final-evaluation episodes with their calls' atomic
+    steps (final.json's call_steps), for the skill maps."""
     health: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
 
@@ -230,6 +260,7 @@ def build_report(runs: list[Run], root: Path, warnings: list[str], top: int = 3)
             rep.average[m] = (float(np.mean(means)), len(means))
     rep.curves = learning_curves(runs, col)
     rep.fcomp, rep.sketches, notes = compositionality(runs, col, top)
+    rep.skills = skill_rows(runs, col)
     rep.warnings += notes
     rep.health = health(runs, Path(root), col)
     return rep

@@ -1,5 +1,8 @@
-"""Learning-curve figures: one PNG per task, normalised task reward against atomic steps,
-mean over seeds with a +-std band, one line per method (matplotlib, Agg backend)."""
+"""Figures (matplotlib, Agg backend): learning curves, one PNG per task (normalised task
+reward against atomic steps, mean over seeds with a +-std band, one line per method), and
+skill maps, one PNG per task and method (the paper's task-sketch figure: one row per solved
+final-evaluation episode, each call a segment coloured by primitive, as wide as its atomic
+steps)."""
 
 from __future__ import annotations
 
@@ -12,7 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from maple_cli.report.aggregate import Curve, method_name  # noqa: E402
+from maple_cli.report.aggregate import Curve, SkillRow, method_name  # noqa: E402
 
 COLORS = {
     "maple": "tab:red", "non_atomic": "tab:purple", "open_loop": "tab:green",
@@ -20,8 +23,61 @@ COLORS = {
 }  # fmt: skip
 
 
-def file_stem(task: str) -> str:
-    return "curves_" + re.sub(r"[^A-Za-z0-9_.-]+", "_", task).strip("_")
+PRIMITIVE_COLORS = {
+    "atomic": "#9e9e9e", "reach": "tab:blue", "grasp": "tab:red", "push": "tab:green",
+    "release": "tab:orange", "reach_osc": "tab:purple",
+}  # fmt: skip
+"""The shipped primitives' colours; other primitives take the tab10 colours left over."""
+
+
+def file_stem(task: str, prefix: str = "curves_") -> str:
+    return prefix + re.sub(r"[^A-Za-z0-9_.-]+", "_", task).strip("_")
+
+
+def primitive_colors(names: list[str]) -> dict[str, str]:
+    spare = [c for c in plt.get_cmap("tab10").colors if c not in PRIMITIVE_COLORS.values()]
+    out, i = {}, 0
+    for n in names:
+        if n in PRIMITIVE_COLORS:
+            out[n] = PRIMITIVE_COLORS[n]
+        else:
+            out[n] = spare[i % len(spare)]
+            i += 1
+    return out
+
+
+def plot_skill_map(task: str, method: str, rows: list[SkillRow], path: Path) -> Path:
+    """One row per solved episode (seed in the label), calls as coloured segments."""
+    names = sorted({n for r in rows for n in r.sketch}, key=lambda n: (n != "atomic", n))
+    colors = primitive_colors(names)
+    height = max(1.6, 0.28 * len(rows) + 1.2)
+    fig, ax = plt.subplots(figsize=(7.2, height), dpi=120)
+    for y, r in enumerate(rows):
+        left = 0
+        for name, steps in zip(r.sketch, r.steps, strict=True):
+            ax.barh(y, steps, left=left, height=0.8, color=colors[name], edgecolor="white",
+                    linewidth=0.4)  # fmt: skip
+            left += steps
+    ax.set_yticks(range(len(rows)), [f"seed {r.seed}" for r in rows], fontsize=6)
+    ax.invert_yaxis()
+    ax.set_xlabel("atomic steps")
+    ax.set_title(f"{task}: {method_name(method)}, solved final-evaluation episodes", fontsize=9)
+    handles = [plt.Rectangle((0, 0), 1, 1, color=colors[n]) for n in names]
+    ax.legend(handles, names, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def plot_skill_maps(skills: dict[tuple[str, str], list[SkillRow]], out: Path) -> list[Path]:
+    """One PNG per (task, method) with solved episodes; returns the files written."""
+    out.mkdir(parents=True, exist_ok=True)
+    return [
+        plot_skill_map(t, m, rows, out / f"{file_stem(f'{t}_{m}', 'skills_')}.png")
+        for (t, m), rows in sorted(skills.items())
+        if rows
+    ]
 
 
 def plot_task(task: str, curves: dict[str, Curve], methods: list[str], path: Path) -> Path:

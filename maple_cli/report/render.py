@@ -109,13 +109,22 @@ def print_table(rep: Report, figures: list[Path], console: Console) -> None:
         for row in rows_s:
             t.add_row(*row)
         console.print(t)
-    if figures:
-        console.print("Learning curves: " + ", ".join(str(f) for f in figures))
+    curves, skills = split_figures(figures)
+    if curves:
+        console.print("Learning curves: " + ", ".join(str(f) for f in curves))
+    if skills:
+        console.print("Skill maps: " + ", ".join(str(f) for f in skills))
     console.print("[bold]Health[/bold]" + ("" if rep.health else ": all runs done, logs intact"))
     for line in rep.health:
         console.print(f"  - {line}", markup=False, highlight=False)
     for line in rep.warnings:
         console.print(f"  warning: {line}", markup=False, highlight=False)
+
+
+def split_figures(figures: list[Path]) -> tuple[list[Path], list[Path]]:
+    """(learning curves, skill maps), told apart by their file names."""
+    skills = [f for f in figures if f.stem.startswith("skills_")]
+    return [f for f in figures if f not in skills], skills
 
 
 def _md_table(header: list[str], rows: list[list[str]], left: int = 1) -> list[str]:
@@ -130,10 +139,17 @@ def to_markdown(rep: Report, figures: list[Path], base: Path | None = None) -> s
     out = [f"# MAPLE results: `{rep.root}`", "", "## Final task success rates (%)", ""]
     out += _md_table(["Method", *rep.tasks, "Average"], success_rows(rep))
     out += ["", SUCCESS_NOTE, ""]
-    if figures:
-        out += ["## Learning curves", ""]
-        out += ["Normalised task reward (0-100) against atomic steps; mean ± std over seeds.", ""]
-        for f in figures:
+    curves, skills = split_figures(figures)
+    for title, note, group in (
+        ("Learning curves", "Normalised task reward (0-100) against atomic steps; mean ± std "
+         "over seeds.", curves),
+        ("Skill maps", "One row per solved final-evaluation episode; each call a segment "
+         "coloured by primitive, as wide as its atomic steps.", skills),
+    ):  # fmt: skip
+        if not group:
+            continue
+        out += [f"## {title}", "", note, ""]
+        for f in group:
             rel = f.relative_to(base) if base is not None and f.is_relative_to(base) else f
             out.append(f"![{f.stem}]({rel.as_posix()})")
         out.append("")
