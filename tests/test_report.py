@@ -358,7 +358,7 @@ def test_kept_records_report_like_the_run_folders(tmp_path: Path) -> None:
     assert sorted(p.name for p in kept.iterdir()) == ["final.json", "metrics.jsonl", "run.json"]
     assert not (dest / "stack" / "maple" / "seed_1").exists()
     (root / "stack" / "maple" / "seed_1" / "run.json").unlink()
-    a, b = (build_report(*load_runs(d)[:1], d, []) for d in (root, dest))
+    a, b = (build_report(load_runs(d)[0], d, []) for d in (root, dest))
     assert a.success == b.success and a.curves == b.curves
     assert a.success[("Stack", "maple")].mean == pytest.approx(75.0)
 

@@ -35,7 +35,8 @@ def file_stem(task: str, prefix: str = "curves_") -> str:
 
 
 def primitive_colors(names: list[str]) -> dict[str, str]:
-    spare = [c for c in plt.get_cmap("tab10").colors if c not in PRIMITIVE_COLORS.values()]
+    taken = {matplotlib.colors.to_rgb(c) for c in PRIMITIVE_COLORS.values()}
+    spare = [c for c in plt.get_cmap("tab10").colors if matplotlib.colors.to_rgb(c) not in taken]
     out, i = {}, 0
     for n in names:
         if n in PRIMITIVE_COLORS:
@@ -52,12 +53,10 @@ def plot_skill_map(task: str, method: str, rows: list[SkillRow], path: Path) -> 
     colors = primitive_colors(names)
     height = max(1.6, 0.28 * len(rows) + 1.2)
     fig, ax = plt.subplots(figsize=(7.2, height), dpi=120)
-    for y, r in enumerate(rows):
-        left = 0
-        for name, steps in zip(r.sketch, r.steps, strict=True):
-            ax.barh(y, steps, left=left, height=0.8, color=colors[name], edgecolor="white",
-                    linewidth=0.4)  # fmt: skip
-            left += steps
+    for y, r in enumerate(rows):  # one bar call per episode: its calls side by side
+        left = np.concatenate(([0], np.cumsum(r.steps)[:-1]))
+        ax.barh(y, r.steps, left=left, height=0.8, color=[colors[n] for n in r.sketch],
+                edgecolor="white", linewidth=0.4)  # fmt: skip
     ax.set_yticks(range(len(rows)), [f"seed {r.seed}" for r in rows], fontsize=6)
     ax.invert_yaxis()
     ax.set_xlabel("atomic steps")
