@@ -14,6 +14,11 @@ Every place where the loop may stop (between episodes, between gradient steps) i
 point: a stop request (Ctrl-C) writes a checkpoint there, and `resume` continues from it
 with every counter, RNG state, the buffer and the agent as they were. Evaluation rounds are
 not split: one interrupted is redone.
+
+Videos (`logging.video`) film the first episodes of the chosen evaluations into
+`videos/`, when the runner built its own environment (one passed in is filmed only if it
+has robosuite's offscreen renderer); rendering reads the simulation and never steps it, so
+a filmed evaluation is the same as an unfilmed one.
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ import torch
 
 from maple_cli import run_folder as rf
 from maple_cli.logging.mcap_log import EpisodeLogger
+from maple_cli.logging.video import Recorder, write_mp4
 from maple_cli.run_folder import RunFolderError, read_run_file
 from maple_cli.spec.reader import YamlProblem, parse_yaml
 from maple_cli.spec.schema import ExperimentSpec
@@ -337,8 +343,12 @@ class Runner:
             from maple_cli.spec import SpecError
 
             try:
-                self.env = build_env(self.spec)
+                self.env = build_env(self.spec, render=self._films_any())
+                self._check_camera()
             except SpecError:
+                if self.env is not None:
+                    self.env.close()
+                    self.env = None
                 raise
             except Exception as e:  # a crash, not bad input: recorded below with its traceback
                 build_error = e
@@ -385,6 +395,39 @@ class Runner:
             return None
         self._write_info("done")
         return rf.read_json(self.folder / "final.json")
+
+    def _films_any(self) -> bool:
+        v = self.spec.logging.video
+        return v.evaluations != "none" and v.episodes > 0
+
+    def _check_camera(self) -> None:
+        """A camera the task lacks is a spec error, found before anything is written."""
+        if not self._films_any():
+            return
+        from maple_cli.spec import SpecError
+
+        model = self.env.env.sim.model
+        names = [model.camera_id2name(i) for i in range(model.ncam)]
+        camera = self.spec.logging.video.camera
+        if camera not in names:
+            raise SpecError(
+                [
+                    f"logging.video.camera: {camera!r} is not a camera of "
+                    f"{self.spec.task.env} (known: {', '.join(names)}); or set "
+                    "logging.video.evaluations: none"
+                ]
+            )
+
+    def _recorder(self, final: bool, index: int) -> Recorder | None:
+        """A recorder for evaluation episode `index`, if logging.video films it."""
+        v = self.spec.logging.video
+        wanted = v.evaluations == "all" or (v.evaluations == "final" and final)
+        sim = getattr(getattr(self.env, "env", None), "sim", None)
+        if not wanted or index >= v.episodes or sim is None:
+            return None
+        if getattr(sim, "_render_context_offscreen", None) is None and not self._own_env:
+            return None  # an env passed in without an offscreen renderer
+        return Recorder(self.env, width=v.width, height=v.height, camera=v.camera)
 
     def _close(self) -> None:
         if self.logger is not None:
@@ -467,7 +510,13 @@ class Runner:
         return True
 
     def _episode(
-        self, mode: str, *, store: bool, seed: int | None = None, deterministic: bool = False
+        self,
+        mode: str,
+        *,
+        store: bool,
+        seed: int | None = None,
+        deterministic: bool = False,
+        recorder: Recorder | None = None,
     ) -> EpisodeResult:
         """One episode of calls; exploration episodes fill the buffer and the counters."""
         env, c = self.env, self.c
@@ -481,6 +530,63 @@ class Runner:
         res = EpisodeResult()
         t0 = time.perf_counter()
         obs = env.reset(seed=seed)
+        if recorder is not None:
+            env.on_atomic_step = recorder.grab
+        try:
+            self._calls(env, obs, res, mode, episode_no, log, store, deterministic, recorder)
+        finally:
+            if recorder is not None:
+                env.on_atomic_step = None
+        if res.atomic_steps:
+            per = (time.perf_counter() - t0 - (recorder.seconds if recorder else 0.0)) / (
+                res.atomic_steps
+            )
+            self._t_step = 0.8 * self._t_step + 0.2 * per
+        if log:
+            self.logger.log_episode(
+                episode=episode_no,
+                mode=mode,
+                summary={
+                    "calls": res.calls,
+                    "atomic_steps": res.atomic_steps,
+                    "task_reward": res.task_reward,
+                    "reward_norm": self._norm(res.task_reward),
+                    "return": res.ret,
+                    "success": res.success,
+                    "sketch": res.sketch,
+                    "epoch": c.epoch,
+                    "seed": int(seed),
+                },
+                sim_time=c.sim_steps * dt_sim,
+            )
+        if train:
+            c.train_episodes += 1
+        else:
+            c.eval_episodes += 1
+        if not train:
+            self._report("eval")
+        elif c.warmup_steps < self.spec.train.warmup_steps:
+            self._report("warmup")
+        else:
+            self._report("explore")
+        return res
+
+    def _calls(
+        self,
+        env: Any,
+        obs: np.ndarray,
+        res: EpisodeResult,
+        mode: str,
+        episode_no: int,
+        log: bool,
+        store: bool,
+        deterministic: bool,
+        recorder: Recorder | None,
+    ) -> None:
+        """The episode's calls until its budget is spent, into `res`."""
+        c = self.c
+        train = mode == "train"
+        dt_sim = 1.0 / self.spec.task.control_freq
         while True:
             a, x = self.agent.act(obs, res.calls, deterministic)
             next_obs, r, done, info = env.step(int(a), x)
@@ -515,36 +621,6 @@ class Runner:
             obs = next_obs
             if done:
                 break
-        if res.atomic_steps:
-            per = (time.perf_counter() - t0) / res.atomic_steps
-            self._t_step = 0.8 * self._t_step + 0.2 * per
-        if log:
-            self.logger.log_episode(
-                episode=episode_no,
-                mode=mode,
-                summary={
-                    "calls": res.calls,
-                    "atomic_steps": res.atomic_steps,
-                    "task_reward": res.task_reward,
-                    "reward_norm": self._norm(res.task_reward),
-                    "return": res.ret,
-                    "success": res.success,
-                    "sketch": res.sketch,
-                    "epoch": c.epoch,
-                },
-                sim_time=c.sim_steps * dt_sim,
-            )
-        if train:
-            c.train_episodes += 1
-        else:
-            c.eval_episodes += 1
-        if not train:
-            self._report("eval")
-        elif c.warmup_steps < self.spec.train.warmup_steps:
-            self._report("warmup")
-        else:
-            self._report("explore")
-        return res
 
     def _norm(self, task_reward: float) -> float:
         """The paper's 0-100 episode score: summed task reward / (horizon x reward_scale)."""
@@ -555,10 +631,19 @@ class Runner:
         """Deterministic-policy episodes from fixed seeds; a metrics row (and final.json)."""
         spec, c = self.spec, self.c
         n = spec.eval.final_episodes if final else spec.eval.episodes
-        results = [
-            self._episode("eval", store=False, seed=int(s), deterministic=True)
-            for s in self.eval_seeds[:n]
-        ]
+        results = []
+        video_s = 0.0
+        for i, s in enumerate(self.eval_seeds[:n]):
+            rec = self._recorder(final, i)
+            results.append(
+                self._episode("eval", store=False, seed=int(s), deterministic=True, recorder=rec)
+            )
+            if rec is not None and rec.frames:
+                t0 = time.perf_counter()
+                name = f"final_ep{i:02d}" if final else f"epoch_{epoch:04d}_ep{i:02d}"
+                path = self.folder / "videos" / f"{name}.mp4"
+                write_mp4(path, rec.frames, spec.task.control_freq)
+                video_s += rec.seconds + time.perf_counter() - t0
         acc = c.since_eval
         ups = acc.updates_per_s() or 0.0
         row = {
@@ -576,6 +661,8 @@ class Runner:
             "grad_steps": c.grad_steps,
             "transitions": c.transitions,
         }
+        if video_s:
+            row["video_s"] = round(video_s, 3)
         self.metrics.append(row)
         c.metrics_rows += 1
         c.last_success = row["success_rate"]
@@ -596,6 +683,7 @@ class Runner:
                     "successes": [r.success for r in results],
                     "epoch": epoch,
                     "wall_s": row["wall_s"],
+                    **({"video_s": row["video_s"]} if video_s else {}),
                 },
             )
         self._report("evaluated")

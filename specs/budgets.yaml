@@ -4,9 +4,11 @@ budgets:
   smoke:
     description: >-
       A complete tiny run for checks (warm-up, one epoch, one evaluation, a checkpoint,
-      logs): well under a minute on real Lift. Learns nothing.
+      logs): well under a minute on real Lift. Learns nothing. No video (a frame costs
+      ~80-150 ms on a CPU: --set logging.video.evaluations=final films the final episode).
     overrides:
       agent: {batch_size: 64, buffer_size: 10000}
+      logging: {video: {evaluations: none}}
       train:
         epochs: 1
         warmup_steps: 150

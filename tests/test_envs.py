@@ -10,6 +10,7 @@ import pytest
 
 from maple_cli.envs import build_env
 from maple_cli.spec.loader import load_spec
+from maple_cli.spec.schema import VideoSpec
 
 ROOT = Path(__file__).resolve().parents[1]
 INFO_KEYS = {
@@ -133,6 +134,11 @@ def test_episode_budget_rule(lift) -> None:
 TASKS = ["lift", "stack", "door", "pick_place_can", "nut_assembly", "wipe"]
 
 
+def cameras(env) -> set[str]:
+    model = env.env.sim.model
+    return {model.camera_id2name(i) for i in range(model.ncam)}
+
+
 @pytest.mark.parametrize("task", TASKS)
 def test_task_constructs_resets_by_seed_and_steps(task: str) -> None:
     env = build_env(load_spec(ROOT / f"specs/{task}.yaml"))
@@ -149,6 +155,16 @@ def test_task_constructs_resets_by_seed_and_steps(task: str) -> None:
         assert a.shape == (env.obs_dim,) and np.isfinite(a).all()
         assert env.max_param_dim == max(env.param_dims)
         assert not env.task_success()
+        assert VideoSpec().camera in cameras(env)  # the videos' default camera
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("task", ["cleanup", "peg_insertion"])
+def test_our_own_tasks_have_the_videos_default_camera(task: str) -> None:
+    env = build_env(load_spec(ROOT / f"specs/{task}.yaml"))
+    try:
+        assert VideoSpec().camera in cameras(env)
     finally:
         env.close()
 

@@ -108,10 +108,20 @@ def episodes(
     run: Path = typer.Argument(..., help="A run folder, e.g. runs/lift/maple/seed_0."),
     eval_only: bool = typer.Option(False, "--eval", help="Evaluation episodes only."),
     last: int | None = typer.Option(None, "--last", min=1, help="Only the last N episodes."),
+    video: int | None = typer.Option(
+        None,
+        "--video",
+        min=0,
+        metavar="N",
+        help="Run logged episode #N again from its seed and calls and film it "
+        "(to RUN/videos/episode_N.mp4, or --out).",
+    ),
+    out: Path | None = typer.Option(None, "--out", help="With --video: the MP4 to write."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
 ) -> None:
-    """The run's logged episodes: sketch, return and success (from its MCAP segments)."""
-    from maple_cli.logging.readers import MODES, episodes_dir, read_episodes
+    """The run's logged episodes: sketch, return and success (from its MCAP segments);
+    --video N films one of them again."""
+    from maple_cli.logging.readers import episodes_dir, read_episodes
     from maple_cli.report.compositionality import show
 
     if not run.is_dir():
@@ -119,8 +129,16 @@ def episodes(
         fail([f"{run}: {what}; pass a run folder like runs/lift/maple/seed_0"])
     if not any(episodes_dir(run).glob("segment_*.mcap")):
         fail([f"{run}: no episode logs (episodes/segment_*.mcap); was logging.mcap off?"])
-    got = read_episodes(run, modes=("eval",) if eval_only else MODES)
-    rows = got.episodes[-last:] if last else got.episodes
+    if out is not None and video is None:
+        fail(["--out: give --video N too (the episode to film)"])
+    if video is not None:
+        _film(run, video, out, as_json)
+        return
+    got = read_episodes(run)
+    for i, e in enumerate(got.episodes):
+        e["index"] = i
+    rows = [e for e in got.episodes if not eval_only or e.get("mode") == "eval"]
+    rows = rows[-last:] if last else rows
     for w in got.warnings:
         stderr.print(f"warning: {w}", markup=False, soft_wrap=True)
     if as_json:
@@ -132,8 +150,8 @@ def episodes(
         box=box.SIMPLE_HEAD,
         pad_edge=False,
     )
-    for h in ("epoch", "mode", "ep", "calls", "steps", "return", "task r", "norm", "ok"):
-        t.add_column(h, justify="left" if h in ("mode", "ok") else "right", no_wrap=True)
+    for h in ("#", "epoch", "episode", "calls", "steps", "return", "task r", "norm", "ok"):
+        t.add_column(h, justify="left" if h in ("episode", "ok") else "right", no_wrap=True)
     t.add_column("sketch", ratio=1)
 
     def num(x: object) -> str:
@@ -142,12 +160,62 @@ def episodes(
     for e in rows:
         ok = e.get("success")
         t.add_row(
-            str(e.get("epoch", "-")), str(e.get("mode", "-")), str(e.get("episode", "-")),
-            str(e.get("calls", "-")), str(e.get("atomic_steps", "-")), num(e.get("return")),
-            num(e.get("task_reward")), num(e.get("reward_norm")),
+            str(e["index"]), str(e.get("epoch", "-")),
+            f"{e.get('mode', '-')} {e.get('episode', '-')}",
+            str(e.get("calls", "-")), str(e.get("atomic_steps", "-")),
+            num(e.get("return")), num(e.get("task_reward")), num(e.get("reward_norm")),
             "yes" if ok else "no" if ok is not None else "-", show(e.get("sketch") or []),
         )  # fmt: skip
     stdout.print(t)
+
+
+def _film(run: Path, index: int, out: Path | None, as_json: bool) -> None:
+    """`maple episodes RUN --video N`: replay, check against the log, write the MP4."""
+    from maple_cli.cli.rollout import video_problem
+    from maple_cli.logging.video import write_mp4
+    from maple_cli.replay import ReplayError, logged_episode, replay
+    from maple_cli.run_folder import RunFolderError
+
+    out = out if out is not None else run / "videos" / f"episode_{index}.mp4"
+    problem = video_problem(out)
+    if problem:
+        fail([problem.replace("--video", "--out", 1)])
+    try:
+        logged_episode(run, index)  # bad input before the (slow) build
+        got = replay(run, index)
+    except (ReplayError, RunFolderError) as exc:
+        fail([str(exc)])
+    write_mp4(out, got.frames, _fps(run))
+    doc = {
+        "run": str(run),
+        "episode": index,
+        "mode": got.episode.get("mode"),
+        "seed": got.episode.get("seed"),
+        "calls": got.calls,
+        "frames": len(got.frames),
+        "video": str(out),
+        "matches_log": not got.mismatches,
+        "mismatches": got.mismatches,
+    }
+    if as_json:
+        emit_json(doc)
+        return
+    stdout.print(f"wrote {out} ({len(got.frames)} frames, {got.calls} calls)", soft_wrap=True)
+    if got.mismatches:
+        stderr.print(
+            f"warning: the replay departs from the log: {'; '.join(got.mismatches[:3])}",
+            markup=False,
+            soft_wrap=True,
+        )
+    else:
+        stdout.print("the replay matches the log call by call", soft_wrap=True)
+
+
+def _fps(run: Path) -> int:
+    from maple_cli import run_folder as rf
+    from maple_cli.runner import saved_spec
+
+    return saved_spec(run / rf.SPEC_YAML).task.control_freq
 
 
 def sketch(

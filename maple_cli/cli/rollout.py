@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import typer
@@ -43,16 +42,15 @@ def rollout(
     if seed + episodes - 1 > MAX_SEED:
         fail([f"--seed {seed} --episodes {episodes}: the last seed passes {MAX_SEED}"])
     if video is not None:
-        problem = _video_problem(video)
+        problem = video_problem(video)
         if problem:
             fail([problem])
     try:
         resolved = load_checked(spec, overrides=sets)
     except SpecError as exc:
         fail(exc.errors)
-    if video is not None:
-        os.environ.setdefault("MUJOCO_GL", "egl")
     from maple_cli.envs import build_env
+    from maple_cli.logging.video import Recorder, write_mp4
     from maple_cli.plans import PlanError, load_plan, run_episode, summarize
 
     try:
@@ -66,14 +64,11 @@ def rollout(
             the_plan = load_plan(plan, env)
         except SpecError as exc:  # a PlanError or the YAML reader's own
             fail(exc.errors, BAD_INPUT)
-        frames: list = []
-        if video is not None:
-            sim = env.env.sim
-
-            def grab() -> None:
-                frames.append(sim.render(width=480, height=360, camera_name="frontview")[::-1])
-
-            env.on_atomic_step = grab
+        recorder = None
+        if video is not None:  # logging.video's size and camera (--set logging.video.width=...)
+            v = resolved.logging.video
+            recorder = Recorder(env, width=v.width, height=v.height, camera=v.camera)
+            env.on_atomic_step = recorder.grab
         try:
             results = [run_episode(env, the_plan, seed + i) for i in range(episodes)]
         except PlanError as exc:  # an expression that fails on the state of a later call
@@ -81,7 +76,7 @@ def rollout(
         except Exception as exc:  # noqa: BLE001 - a simulation failure is a runtime error
             fail([f"{plan}: the rollout failed: {type(exc).__name__}: {exc}"], RUNTIME_ERROR)
         if video is not None:
-            _write_video(video, frames, resolved.task.control_freq)
+            write_mp4(video, recorder.frames, resolved.task.control_freq)
     finally:
         env.close()
     summary = {"spec": str(spec), "plan": str(plan), "seed": seed, **summarize(results)}
@@ -112,26 +107,13 @@ def rollout(
     stdout.print(line)
 
 
-def _video_problem(video: Path) -> str | None:
+def video_problem(video: Path) -> str | None:
     """Why --video FILE cannot be written, or None (checked before anything runs)."""
     if video.suffix.lower() != ".mp4":
         return f"--video {video}: give a file name ending in .mp4"
     if video.is_dir():
         return f"--video {video}: is a folder; give a file name ending in .mp4"
     return check_output_folder("--video", video, video.parent)
-
-
-def _write_video(video: Path, frames: list, fps: int) -> None:
-    """Write the MP4 whole or not at all: into a temporary file beside it, then rename."""
-    import imageio.v2 as imageio
-
-    video.parent.mkdir(parents=True, exist_ok=True)
-    tmp = video.with_name(f".{video.stem}.partial.mp4")
-    try:
-        imageio.mimwrite(tmp, frames, fps=fps, macro_block_size=8)
-        os.replace(tmp, video)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 def register(app: typer.Typer) -> None:

@@ -9,6 +9,12 @@ import-time notes about optional parts.
 from __future__ import annotations
 
 import logging
+import os
+
+# Offscreen rendering (videos) without a display: EGL, which MuJoCo also runs on a CPU.
+# robosuite picks its GL backend when first imported, so this comes before it; a user's own
+# MUJOCO_GL wins.
+os.environ.setdefault("MUJOCO_GL", "egl")
 
 IMPORT_NOISE = (
     "No private macro file found",

@@ -65,8 +65,15 @@ class PrimitiveEnv:
         ]
         self.record_objects = spec.logging.atomic_poses
         self.on_atomic_step: Callable[[], None] | None = None
-        """Called after every atomic step (video capture)."""
+        """Called after every atomic step (video capture); `calls`, `call_name` and
+        `atomic_step` then say which call and step it is."""
         self.steps_used = 0
+        self.calls = 0
+        """Calls finished in this episode (the running call's index, from 0)."""
+        self.call_name = ""
+        """The primitive of the running (or last) call."""
+        self.atomic_step = 0
+        """Atomic steps taken in this episode, the running call's included."""
         self._obs_dict: dict | None = None
         self._last_obs = self.reset(None)
         self.obs_dim = int(self._last_obs.shape[0])
@@ -83,7 +90,8 @@ class PrimitiveEnv:
         if self._lean is not None:
             self._lean.reset()
         self.ctrl.reset()
-        self.steps_used = 0
+        self.steps_used = self.calls = self.atomic_step = 0
+        self.call_name = ""
         self._last_obs = self._vector(self._obs_dict)
         return self._last_obs
 
@@ -130,6 +138,7 @@ class PrimitiveEnv:
             score = affordance.score(pts, x, self._thresholds[index], self._aff_sharpness)
 
         run = ProgramRun(prim, values, self.ctrl, self.spec.workspace.lift_height)
+        self.call_name = prim.name
         env, ctrl, cap = self.env, self.ctrl, prim.step_cap
         eef: list[list[float]] = []
         objects: dict[str, list[list[float]]] = {}
@@ -152,11 +161,13 @@ class PrimitiveEnv:
             if self.record_objects:
                 for name, p in env.maple_points().items():
                     objects.setdefault(name, []).append([float(v) for v in p])
+            self.atomic_step = self.steps_used + steps
             if self.on_atomic_step is not None:
                 self.on_atomic_step()
         prim_success = run.done or run.next_action() is None
         self._obs_dict = obs
         self.steps_used += steps
+        self.calls += 1
         task_success = bool(env._check_success())
         discard = self.steps_used > self.horizon
         done = self.steps_used >= self.horizon

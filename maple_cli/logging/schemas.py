@@ -114,6 +114,7 @@ EPISODE_SUMMARY = {
         "sketch": {"type": "array", "items": {"type": "string"}},
         "atomic_steps": _INT,
         "calls": _INT,
+        "seed": {**_INT, "description": "the reset seed: with the calls, the episode again"},
         "sim_time": _NUM,
     },
     "required": ["episode", "mode", "sketch"],

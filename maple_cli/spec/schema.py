@@ -374,6 +374,30 @@ class EvalSpec(Strict):
     """Episodes of the final evaluation, the figure the report tabulates."""
 
 
+MAX_VIDEO_SIDE = 2048
+"""Widest and tallest video frame (pixels)."""
+VideoSide = Annotated[int, Field(ge=64, le=MAX_VIDEO_SIDE, multiple_of=16)]
+
+
+class VideoSpec(Strict):
+    """Evaluation videos: MP4s under the run folder's videos/, one frame per atomic step
+    from robosuite's offscreen renderer (MUJOCO_GL=egl renders on a CPU), each frame
+    labelled with the call and primitive it shows."""
+
+    evaluations: Literal["none", "final", "all"] = "final"
+    """Which evaluations are filmed: none, the final one (default), or every one."""
+    episodes: Count = 1
+    """Episodes filmed per filmed evaluation (the first ones of its fixed seeds; 0: none).
+    A 256x256 frame costs ~80 ms here: one final episode of 150 steps is ~12 s."""
+    width: VideoSide = 256
+    """Frame width in pixels (a multiple of 16, which ffmpeg's encoder wants)."""
+    height: VideoSide = 256
+    """Frame height in pixels (a multiple of 16)."""
+    camera: str = Field(default="agentview", min_length=1, max_length=100)
+    """A camera of the robosuite task (every shipped task has agentview, frontview,
+    birdview, sideview and the robot's robot0_eye_in_hand); checked when the task is built."""
+
+
 class LoggingSpec(Strict):
     """What the runner writes besides metrics and checkpoints."""
 
@@ -385,6 +409,8 @@ class LoggingSpec(Strict):
     """Log every n-th exploration episode (0: none); evaluation episodes are always logged."""
     segment_epochs: PositiveCount = 1
     """Epochs per MCAP segment file (a kill loses at most the open segment)."""
+    video: VideoSpec = Field(default_factory=VideoSpec)
+    """Evaluation videos (`videos/`): the final evaluation's first episode by default."""
 
 
 class ExperimentSpec(Strict):
