@@ -4,7 +4,8 @@ One replay transition per primitive call; the discount is per call (the agent's 
 episode ends only when its atomic-step budget is spent (PrimitiveEnv's `done` is
 `steps_used >= horizon`; no task ends an episode on success or failure): that is a time
 limit, not a terminal state, so every stored transition is non-terminal and the SAC target
-bootstraps through the last call of an episode. A call whose info says `discard` (it
+bootstraps through the last call of an episode (the one exception: a fixed task sketch,
+agent.sketch, whose walk's end is terminal). A call whose info says `discard` (it
 overran the budget) is not stored and ends the episode. Exploration episodes never cross
 an epoch boundary: an epoch collects whole episodes until it has
 `train.expl_steps_per_epoch` atomic steps, so a checkpoint never has to hold a simulator
@@ -38,6 +39,8 @@ import numpy as np
 import torch
 
 from maple_cli import run_folder as rf
+from maple_cli.agents.buffer import NO_NEXT_ACTION
+from maple_cli.agents.sketch import SketchWalk
 from maple_cli.logging.mcap_log import EpisodeLogger
 from maple_cli.logging.video import Recorder, write_mp4
 from maple_cli.run_folder import RunFolderError, read_run_file
@@ -215,6 +218,8 @@ class Runner:
         self._t_step = 0.015  # seconds per atomic step and per update, refined as it runs
         self._t_update = 0.05
         self.info: dict[str, Any] = {}
+        self.walk: SketchWalk | None = None
+        """agent.sketch's walk, when the spec fixes the sketch (built in run())."""
 
     # ----------------------------------------------------------------------------- set-up
     def request_stop(self) -> None:
@@ -352,6 +357,12 @@ class Runner:
                 raise
             except Exception as e:  # a crash, not bad input: recorded below with its traceback
                 build_error = e
+        if self.env is not None and self.spec.agent.sketch.primitives:
+            try:  # a sketch naming a primitive the library lacks: before anything is written
+                self.walk = SketchWalk(self.spec.agent.sketch, self.env.names)
+            except BaseException:
+                self._close()
+                raise
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
             started = None
@@ -587,8 +598,12 @@ class Runner:
         c = self.c
         train = mode == "train"
         dt_sim = 1.0 / self.spec.task.control_freq
+        walk = self.walk
+        if walk is not None:
+            walk.reset()
         while True:
-            a, x = self.agent.act(obs, res.calls, deterministic)
+            forced = walk.current() if walk is not None else None
+            a, x = self.agent.act(obs, res.calls, deterministic, primitive=forced)
             next_obs, r, done, info = env.step(int(a), x)
             steps = int(info["atomic_steps"])
             res.atomic_steps += steps
@@ -607,10 +622,19 @@ class Runner:
                 )
             if info.get("discard"):
                 break  # overran the budget: outside the episode, not a transition
+            nxt, walked_out = NO_NEXT_ACTION, False
+            if walk is not None:
+                walk.advance(float(info["affordance"]))
+                following = walk.current()
+                walked_out = following is None
+                nxt = NO_NEXT_ACTION if walked_out else following
             if store:
                 # Never terminal: the episode's end is its time limit, so the target
-                # bootstraps through the last call too (see the module docstring).
-                self.buffer.add(obs, res.calls, int(a), x, float(r), next_obs, res.calls + 1, False)
+                # bootstraps through the last call too (see the module docstring); only
+                # a fixed sketch's walk ends in a terminal state.
+                self.buffer.add(
+                    obs, res.calls, int(a), x, float(r), next_obs, res.calls + 1, walked_out, nxt
+                )
                 c.transitions += 1
             res.task_reward += float(info["task_reward_sum"])
             res.ret += float(r)
@@ -619,7 +643,7 @@ class Runner:
             res.call_steps.append(int(info["atomic_steps"]))
             res.calls += 1
             obs = next_obs
-            if done:
+            if done or walked_out:
                 break
 
     def _norm(self, task_reward: float) -> float:

@@ -92,9 +92,13 @@ def numpy_losses(agent, batch: dict, noise: dict, epoch: int) -> dict[str, float
         return 0 if s.method == "flat" else j
 
     # critic target: one a' ~ pi_t(.|s') by inverse CDF of next_u, x' from head a'
+    # (a fixed sketch: a' is the walk's, stored in the transition, and log pi_t(a'|s') = 0)
     nlp = task_logp(next_obs, nb["next_call_index"])
     cdf = np.cumsum(np.exp(nlp), axis=1)
     a2 = np.minimum((cdf < nz["next_u"][:, None]).sum(1), k - 1)
+    if agent.fixed_sketch:
+        a2 = np.maximum(nb["next_action"], 0)
+        nlp = np.zeros((B, k))
     x2 = np.zeros((B, d))
     lp2 = np.zeros(B)
     for r in range(B):
@@ -111,9 +115,12 @@ def numpy_losses(agent, batch: dict, noise: dict, epoch: int) -> dict[str, float
     q1 = _critic(agent, 0, obs, oh, nb["params"])
     q2 = _critic(agent, 1, obs, oh, nb["params"])
 
-    # policy: the exact expectation over primitives, x_j from head j
+    # policy: the exact expectation over primitives, x_j from head j (a fixed sketch: each
+    # row's own primitive only, no task entropy)
     logp = task_logp(obs, nb["call_index"])
     pi = np.exp(logp)
+    if agent.fixed_sketch:
+        pi, logp = np.eye(k)[nb["action"]], np.zeros((B, k))
     policy = np.zeros(B)
     ent_p = np.zeros(B)
     for j in range(k):
@@ -129,16 +136,27 @@ def numpy_losses(agent, batch: dict, noise: dict, epoch: int) -> dict[str, float
         "q1_loss": float(((q1 - y) ** 2).mean()),
         "q2_loss": float(((q2 - y) ** 2).mean()),
         "policy_loss": float(policy.mean()),
-        "alpha_task_loss": -agent.log_alpha_task.item() * (tgt_t - ent_t) if k > 1 else 0.0,
+        "alpha_task_loss": (
+            -agent.log_alpha_task.item() * (tgt_t - ent_t)
+            if k > 1 and not agent.fixed_sketch
+            else 0.0
+        ),
         "alpha_param_loss": -agent.log_alpha_param.item() * (tgt_p - ent_p.mean()),
     }
 
 
-def _agent(method: str, param_dims: list[int], seed: int = 0, backup_entropy: bool = True):
+def _agent(
+    method: str,
+    param_dims: list[int],
+    seed: int = 0,
+    backup_entropy: bool = True,
+    sketch: bool = False,
+):
     spec = AgentSpec(
         method=method, hidden_sizes=[5, 4], reward_scale=5.0, gamma=0.9, max_calls=4,
         high_entropy={"epochs": 3, "task_factor": 0.9, "param_target": 0.5},
         backup_entropy=backup_entropy,
+        sketch={"primitives": ["grasp", "reach"] if sketch else []},
     )  # fmt: skip
     agent = make_agent(OBS, param_dims, spec, device=torch.device("cpu"), seed=seed)
     g = torch.Generator().manual_seed(seed + 10)
@@ -163,6 +181,7 @@ def _batch(k: int, d: int, seed: int = 0) -> dict[str, torch.Tensor]:
         "params": torch.rand(B, d, generator=g) * 2 - 1,
         "reward": torch.randn(B, generator=g),
         "done": torch.tensor([0.0, 1.0, 0.0, 0.0, 1.0, 0.0]),
+        "next_action": torch.tensor([0, -1, k - 1, 0, -1, k - 1]),  # -1 only where done
     }
 
 
@@ -185,6 +204,26 @@ def test_losses_match_numpy(
     for key, value in want.items():
         assert got[key] == pytest.approx(value, rel=1e-4, abs=1e-5), key
     assert want["q1_loss"] != pytest.approx(want["q2_loss"])  # the twins differ
+
+
+@pytest.mark.parametrize(("method", "param_dims"), [("maple", [1, 2, 2]), ("flat", [2, 1, 2])])
+@pytest.mark.parametrize("epoch", [0, 5])
+@pytest.mark.parametrize("backup_entropy", [True, False])
+def test_fixed_sketch_losses_match_numpy(
+    method: str, param_dims: list[int], epoch: int, backup_entropy: bool
+) -> None:
+    """Task-sketch transfer: a' from the walk, each row trains its own primitive's head."""
+    agent = _agent(method, param_dims, backup_entropy=backup_entropy, sketch=True)
+    batch = _batch(agent.k, agent.d)
+    noise = agent.draw_noise(B)
+    got = {key: v.item() for key, v in agent.losses(batch, epoch, noise).items()}
+    want = numpy_losses(agent, batch, noise, epoch)
+    for key, value in want.items():
+        assert got[key] == pytest.approx(value, rel=1e-4, abs=1e-5), key
+    free = _agent(method, param_dims, backup_entropy=backup_entropy)  # same weights, no sketch
+    other = {key: v.item() for key, v in free.losses(batch, epoch, noise).items()}
+    assert other["policy_loss"] != pytest.approx(got["policy_loss"])
+    assert got["alpha_task_loss"] == 0.0 and got["entropy_task"] == 0.0
 
 
 def test_backup_entropy_changes_only_the_critic_losses() -> None:

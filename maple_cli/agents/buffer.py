@@ -9,11 +9,17 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-_FIELDS = ("obs", "call_index", "action", "params", "reward", "next_obs", "next_call_index", "done")
+_FIELDS = (
+    "obs", "call_index", "action", "params", "reward", "next_obs", "next_call_index", "done",
+    "next_action",
+)  # fmt: skip
+NO_NEXT_ACTION = -1
+"""`next_action` when the task policy chooses the next primitive (everything but a fixed
+sketch, whose walk decides it: agent.sketch)."""
 
 
 class ReplayBuffer:
-    """Ring buffer of (s, call index, a, x, r, s', next call index, done)."""
+    """Ring buffer of (s, call index, a, x, r, s', next call index, done, next action)."""
 
     def __init__(self, capacity: int, obs_dim: int, param_dim: int, max_calls: int) -> None:
         if capacity <= 0:
@@ -29,6 +35,7 @@ class ReplayBuffer:
         self.next_call_index = np.zeros(capacity, index_t)
         self.reward = np.zeros(capacity, np.float32)
         self.done = np.zeros(capacity, np.float32)
+        self.next_action = np.full(capacity, NO_NEXT_ACTION, np.int16)
         self.ptr = 0
         self.size = 0
 
@@ -47,6 +54,7 @@ class ReplayBuffer:
         next_obs: np.ndarray,
         next_call_index: int,
         done: bool,
+        next_action: int = NO_NEXT_ACTION,
     ) -> None:
         """Store one primitive call; the oldest transition is overwritten when full."""
         i = self.ptr
@@ -58,6 +66,7 @@ class ReplayBuffer:
         self.next_obs[i] = next_obs
         self.next_call_index[i] = next_call_index
         self.done[i] = float(done)
+        self.next_action[i] = next_action
         self.ptr = (i + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
 
@@ -90,5 +99,8 @@ class ReplayBuffer:
             )
         n = int(d["size"])
         for f in _FIELDS:
+            if f == "next_action" and f not in d:  # a checkpoint from before fixed sketches
+                self.next_action[:n] = NO_NEXT_ACTION
+                continue
             getattr(self, f)[:n] = d[f]
         self.size, self.ptr = n, int(d["ptr"])

@@ -11,6 +11,12 @@ expectation over primitives (reference notes section 6):
 and the critic target samples one a' ~ pi_t(.|s') and x' ~ pi_p(.|s', a'); with
 agent.backup_entropy false it leaves out the entropy terms (-alpha log pi) of that sample.
 
+With a fixed task sketch (agent.sketch; paper, "Task Sketch Transfer Experiments") the walk
+chooses every primitive: the target takes a' from the transition (the walk's next call; the
+walk's end is terminal), the policy loss weights each row by its own primitive (a one-hot
+instead of pi_t, so each head learns on the states where it is called), and neither the
+task policy nor alpha_task learns.
+
 Deliberate deviations from the original code: the target critics start as copies of the
 critics (the original left them at a separate random init); every head runs once per batch
 (the original ran every head on a k-times-tiled batch); all randomness comes from seeded
@@ -108,6 +114,8 @@ class Agent:
         self.param_dims = list(param_dims)
         self.k = len(param_dims)
         self.d = max(1, max(param_dims))
+        self.fixed_sketch = bool(spec.sketch.primitives)
+        """The walk of agent.sketch chooses the primitives (see the module docstring)."""
         hidden = list(spec.hidden_sizes)
 
         init_gen = torch.Generator().manual_seed(seed)
@@ -170,11 +178,16 @@ class Agent:
 
     # ---------------------------------------------------------------- acting
     @torch.inference_mode()
-    def act(self, obs: np.ndarray, call_index: int, deterministic: bool) -> tuple[int, np.ndarray]:
-        """(primitive index, padded params in [-1, 1] as float32 [d]) for one observation."""
+    def act(
+        self, obs: np.ndarray, call_index: int, deterministic: bool, primitive: int | None = None
+    ) -> tuple[int, np.ndarray]:
+        """(primitive index, padded params in [-1, 1] as float32 [d]) for one observation;
+        `primitive` given (a fixed sketch's walk), only the parameters are chosen."""
         o = torch.as_tensor(obs, dtype=torch.float32, device=self.device).reshape(1, -1)
         a = 0
-        if self.task is not None:
+        if primitive is not None:
+            a = int(primitive)
+        elif self.task is not None:
             ci = torch.tensor([call_index], device=self.device)
             logp = self._task_logp(o, ci)
             if deterministic:
@@ -216,7 +229,10 @@ class Agent:
         has_task = self.task is not None
 
         with torch.no_grad():
-            if has_task:
+            if self.fixed_sketch:  # the walk's next primitive (any index where terminal)
+                next_a = batch["next_action"].clamp(min=0)
+                next_lp_t = torch.zeros_like(reward)
+            elif has_task:
                 next_logp_t = self._task_logp(next_obs, batch["next_call_index"])
                 next_a = sample_categorical(next_logp_t, noise["next_u"])
                 next_lp_t = next_logp_t.gather(1, next_a.unsqueeze(1)).squeeze(1)
@@ -238,7 +254,13 @@ class Agent:
         mean, log_std = self._mean_log_std(self.heads(obs))  # [heads, B, d]
         x, lp_p = tanh_gaussian(mean, log_std, noise["eps"])  # [heads, B, d], [heads, B]
         q_new = self.critic.all_primitives(obs, x, frozen=True).min(0).values  # [k, B]
-        if has_task:
+        if self.fixed_sketch:  # each row trains the head of the primitive it called
+            w = F.one_hot(action, self.k).T.to(lp_p.dtype)  # [k, B]
+            policy_loss = (w * (alpha_p * lp_p - q_new)).sum(0).mean()
+            ent_t = torch.zeros((), device=self.device)
+            ent_p = -(w * lp_p.detach()).sum(0).mean()
+            alpha_t_loss = torch.zeros((), device=self.device)
+        elif has_task:
             logp_t = self._task_logp(obs, batch["call_index"]).T  # [k, B]
             pi_t = logp_t.exp()
             policy_loss = (pi_t * (alpha_p * lp_p + alpha_t * logp_t - q_new)).sum(0).mean()

@@ -226,8 +226,22 @@ def sketch(
 ) -> None:
     """The run's task sketch: of its final evaluation's solved episodes, the sketch with the
     lowest total edit distance to the others (the paper's sketch for transfer)."""
+    from maple_cli.report.compositionality import show
+
+    doc = run_sketch(run)
+    if as_json:
+        emit_json(doc)
+        return
+    stdout.print(show(doc["sketch"]), markup=False, soft_wrap=True)
+    stderr.print(f"medoid of {doc['solved']} solved sketches ({doc['source']}); total edit "
+                 f"distance {doc['total_distance']}", markup=False, soft_wrap=True)  # fmt: skip
+
+
+def run_sketch(run: Path) -> dict:
+    """The medoid of a finished run's solved final sketches (`maple sketch`, and `maple run
+    --sketch RUN`); exits 2 with one line when the run has none."""
     from maple_cli import run_folder as rf
-    from maple_cli.report.compositionality import medoid, show
+    from maple_cli.report.compositionality import medoid
     from maple_cli.report.load import load_runs
 
     if not run.is_dir():
@@ -244,14 +258,8 @@ def sketch(
         fail([f"{run}: no solved episode in its final evaluation ({source}); a sketch needs "
               "at least one success: train longer or pick another run"])  # fmt: skip
     i, total = medoid(solved)
-    doc = {"run": str(run), "sketch": solved[i], "source": source, "solved": len(solved),
-           "total_distance": total}  # fmt: skip
-    if as_json:
-        emit_json(doc)
-        return
-    stdout.print(show(solved[i]), markup=False, soft_wrap=True)
-    stderr.print(f"medoid of {len(solved)} solved sketches ({source}); total edit distance "
-                 f"{total}", markup=False, soft_wrap=True)  # fmt: skip
+    return {"run": str(run), "sketch": solved[i], "source": source, "solved": len(solved),
+            "total_distance": total}  # fmt: skip
 
 
 def register(app: typer.Typer) -> None:

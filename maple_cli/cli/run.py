@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import shlex
 import signal
 import sys
@@ -114,6 +115,14 @@ def run(
     progress: bool = typer.Option(
         True, "--progress/--no-progress", help="Show the progress bar on stderr."
     ),
+    sketch: Path | None = typer.Option(
+        None,
+        "--sketch",
+        metavar="FILE_OR_RUN",
+        help="Train with a fixed task sketch (transfer): a finished run folder (the medoid of "
+        "its solved final sketches) or a YAML/JSON file (a list of primitives, or `maple "
+        "sketch --json`'s output). The run's baseline becomes <baseline>_sketch.",
+    ),
 ) -> None:
     """Train one (task, baseline, seed): warm-up, epochs of exploration and gradient steps,
     evaluations, checkpoints. Ctrl-C stops after a checkpoint; --resume continues."""
@@ -124,6 +133,9 @@ def run(
     from maple_cli.spec.loader import locate_errors, resolve_spec
 
     overrides = list(sets) + ([f"seed={seed}"] if seed is not None else [])
+    if sketch is not None:
+        names = read_sketch(sketch)
+        overrides += [f"agent.sketch.primitives={json.dumps(names)}", f"baseline={baseline}_sketch"]
     try:
         spec = load_checked(spec_path, baseline=baseline, budget=budget, overrides=overrides)
     except SpecError as exc:
@@ -196,6 +208,30 @@ def run(
             f"atomic steps, {final['wall_s']:.0f} s",
             err=True,
         )
+
+
+def read_sketch(source: Path) -> list[str]:
+    """The primitives of `--sketch FILE_OR_RUN` (exits 2 with one line if it has none)."""
+    if source.is_dir():
+        from maple_cli.cli.report import run_sketch
+
+        return list(run_sketch(source)["sketch"])
+    from maple_cli.spec.reader import YamlProblem, parse_yaml
+
+    try:
+        data, _, _ = parse_yaml(source.read_text(), str(source))
+    except FileNotFoundError:
+        fail([f"--sketch {source}: no such file or run folder"])
+    except (OSError, UnicodeDecodeError) as e:
+        fail([f"--sketch {source}: cannot read it ({type(e).__name__})"])
+    except YamlProblem as e:
+        fail([f"--sketch {source}:{e.line + 1}:{e.col + 1}: {e.message}"])
+    if isinstance(data, dict):
+        data = data.get("sketch")
+    if not (isinstance(data, list) and data and all(isinstance(p, str) and p for p in data)):
+        hint = "e.g. [grasp, reach, release], or `maple sketch --json`'s output"
+        fail([f"--sketch {source}: give a list of primitive names ({hint})"])
+    return data
 
 
 def register(app: typer.Typer) -> None:

@@ -27,6 +27,7 @@ METHOD_NAMES = {
     "no_aff": "MAPLE (No Aff)",
     "no_reach": "MAPLE (No Reach)",
     "no_grasp": "MAPLE (No Grasp)",
+    "maple_sketch": "MAPLE (fixed sketch)",
     "maple": "MAPLE",
 }
 """The paper's row order, MAPLE last (the ablations of its "Ablation Study" before it)."""

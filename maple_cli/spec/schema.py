@@ -285,6 +285,27 @@ class EntropySchedule(Strict):
     """Parameter-policy target while the schedule is on."""
 
 
+class SketchSpec(Strict):
+    """A fixed task sketch (paper, "Task Sketch Transfer Experiments"): every episode walks
+    `primitives` in order, calling each up to `repeats` times until a call's affordance
+    score reaches `affordance_high`, then makes `atomic_calls` atomic calls, and ends. The
+    task policy is bypassed; only the parameter heads, the critics and alpha_param learn.
+    `maple run SPEC --sketch FILE_OR_RUN` fills `primitives` from a `maple sketch` result."""
+
+    primitives: list[Annotated[str, Field(min_length=1, max_length=100)]] = Field(
+        default_factory=list, max_length=MAX_HORIZON
+    )
+    """The sketch's primitives, by name (each must be in the library); empty: no sketch,
+    the task policy chooses (MAPLE)."""
+    repeats: int = Field(5, gt=0, le=MAX_HORIZON)
+    """Most calls of each sketch primitive (paper: 5)."""
+    affordance_high: float = Field(0.9, ge=0, le=1)
+    """A call scoring at least this moves the walk on (a primitive without an affordance
+    scores 1, so it is called once)."""
+    atomic_calls: int = Field(10, ge=0, le=MAX_HORIZON)
+    """Atomic calls after the sketch (paper: 10); they need `atomic` in the library."""
+
+
 class AgentSpec(Strict):
     """Hierarchical SAC hyperparameters (paper Table of hyperparameters)."""
 
@@ -321,6 +342,8 @@ class AgentSpec(Strict):
     """Parameter-policy entropy target; null means -max_a d_a (paper)."""
     high_entropy: EntropySchedule = Field(default_factory=EntropySchedule)
     """The high-initial-entropy phase (paper: the first 200 epochs)."""
+    sketch: SketchSpec = Field(default_factory=SketchSpec)
+    """A fixed task sketch for transfer (off by default: the task policy chooses)."""
     backup_entropy: bool = True
     """Whether the critic target carries the entropy bonus (soft Q: the paper and original
     code). false: the target is r + gamma Q'(s', a', x') and the entropies act on the
