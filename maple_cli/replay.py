@@ -33,6 +33,8 @@ class Replay:
     calls: int = 0
     mismatches: list[str] = field(default_factory=list)
     """Where the replay departed from the log (empty: it is the logged episode)."""
+    fps: int = 10
+    """Frames per second of real time (the run's control rate)."""
 
 
 def logged_episode(run: Path, index: int) -> tuple[dict, list[dict]]:
@@ -85,7 +87,7 @@ def replay(run: Path, index: int) -> Replay:
                 f"lacks ({', '.join(names)}); its spec.yaml is not the one it ran with"
             )
         rec = Recorder(env, width=v.width, height=v.height, camera=v.camera)
-        out = Replay(episode=ep)
+        out = Replay(episode=ep, fps=spec.task.control_freq)
         env.reset(seed=int(ep["seed"]))
         env.on_atomic_step = rec.grab
         for c in calls:

@@ -139,3 +139,10 @@ def test_a_run_without_a_solved_episode_gives_no_sketch(tmp_path: Path) -> None:
     r = maple("run", BREAD, "--budget", "smoke", "--sketch", str(run), "--runs-dir",
               str(tmp_path / "out"), "--no-progress")  # fmt: skip
     assert r.exit_code == 2 and "no solved episode" in r.stderr, r.output
+
+
+def test_the_shipped_paper_sketch_reads() -> None:
+    from maple_cli.cli.run import read_sketch
+
+    path = Path(__file__).resolve().parents[1] / "specs/transfer/sketches/pick_place_can_paper.yaml"
+    assert read_sketch(path) == ["grasp", "reach", "release"]

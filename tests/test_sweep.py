@@ -204,12 +204,15 @@ def ray_cluster():
 
 @pytest.mark.timeout(600)  # Ray nices its workers: under load this once took over 300 s
 def test_ray_sweep_on_a_real_local_cluster(ray_cluster: str, tmp_path: Path) -> None:
+    """Two specs, two seeds, two workers: half the local pool's grid, since Ray nices its
+    workers and on a machine busy with training runs each tiny run took ~230 s."""
     runs = tmp_path / "runs"
-    res = sweep(*GRID, "--backend", "ray", "--address", ray_cluster, "--runs-dir", str(runs),
+    grid = [LIFT, STACK, "--baselines", "maple", "--seeds", "0-1", "--workers", "2"]
+    res = sweep(*grid, "--backend", "ray", "--address", ray_cluster, "--runs-dir", str(runs),
                 *TINY)  # fmt: skip
     assert res.returncode == 0, res.stderr[-3000:]
     doc = json.loads((runs / "sweep.json").read_text())
-    assert doc["backend"] == "ray" and doc["summary"]["done"] == 8
+    assert doc["backend"] == "ray" and doc["summary"]["done"] == 4
     for key, e in manifest(runs).items():
         assert e["state"] == "done" and e["host"], e
         assert run_json(runs, key)["status"] == "done"

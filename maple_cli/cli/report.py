@@ -185,7 +185,7 @@ def _film(run: Path, index: int, out: Path | None, as_json: bool) -> None:
         got = replay(run, index)
     except (ReplayError, RunFolderError) as exc:
         fail([str(exc)])
-    write_mp4(out, got.frames, _fps(run))
+    write_mp4(out, got.frames, got.fps)
     doc = {
         "run": str(run),
         "episode": index,
@@ -209,13 +209,6 @@ def _film(run: Path, index: int, out: Path | None, as_json: bool) -> None:
         )
     else:
         stdout.print("the replay matches the log call by call", soft_wrap=True)
-
-
-def _fps(run: Path) -> int:
-    from maple_cli import run_folder as rf
-    from maple_cli.runner import saved_spec
-
-    return saved_spec(run / rf.SPEC_YAML).task.control_freq
 
 
 def sketch(
