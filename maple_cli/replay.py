@@ -69,8 +69,9 @@ def _close(a: float, b: float) -> bool:
     return math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-9)
 
 
-def replay(run: Path, index: int) -> Replay:
-    """Run logged episode `index` of `run` again with the run's video settings, filmed."""
+def replay(run: Path, index: int, camera: str | None = None) -> Replay:
+    """Run logged episode `index` of `run` again with the run's video settings (or another
+    camera), filmed."""
     from maple_cli.envs import build_env
     from maple_cli.runner import saved_spec
 
@@ -86,7 +87,14 @@ def replay(run: Path, index: int) -> Replay:
                 f"{run}: episode #{index} calls {', '.join(unknown)}, which the run's library "
                 f"lacks ({', '.join(names)}); its spec.yaml is not the one it ran with"
             )
-        rec = Recorder(env, width=v.width, height=v.height, camera=v.camera)
+        model = env.env.sim.model
+        cameras = [model.camera_id2name(i) for i in range(model.ncam)]
+        camera = camera or v.camera
+        if camera not in cameras:
+            raise ReplayError(
+                f"--camera {camera}: not a camera of {spec.task.env} (known: {', '.join(cameras)})"
+            )
+        rec = Recorder(env, width=v.width, height=v.height, camera=camera)
         out = Replay(episode=ep, fps=spec.task.control_freq)
         env.reset(seed=int(ep["seed"]))
         env.on_atomic_step = rec.grab

@@ -71,7 +71,7 @@ def test_a_replayed_episode_is_the_logged_one(filmed_run: Path, tmp_path: Path) 
 def test_a_training_episode_replays_too(filmed_run: Path) -> None:
     episodes = read_episodes(filmed_run).episodes
     index = next(i for i, e in enumerate(episodes) if e["mode"] == "train" and e["calls"] > 1)
-    r = maple("episodes", str(filmed_run), "--video", str(index))
+    r = maple("episodes", str(filmed_run), "--video", str(index), "--camera", "frontview")
     assert r.exit_code == 0, r.output
     assert "matches the log" in r.stdout
     assert (
@@ -94,6 +94,8 @@ def test_label_is_drawn_on_the_frame() -> None:
         (["--video", "999"], "no logged episode #999"),
         (["--out", "x.mp4"], "give --video N too"),
         (["--video", "0", "--out", "x.avi"], "--out x.avi: give a file name ending in .mp4"),
+        (["--camera", "frontview"], "--camera: give --video N too"),
+        (["--video", "0", "--camera", "nose"], "--camera nose: not a camera of Lift"),
     ],
 )
 def test_bad_replay_requests(filmed_run: Path, args: list[str], message: str) -> None:

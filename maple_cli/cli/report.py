@@ -117,6 +117,9 @@ def episodes(
         "(to RUN/videos/episode_N.mp4, or --out).",
     ),
     out: Path | None = typer.Option(None, "--out", help="With --video: the MP4 to write."),
+    camera: str | None = typer.Option(
+        None, "--camera", help="With --video: a camera of the task (default: the run's)."
+    ),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
 ) -> None:
     """The run's logged episodes: sketch, return and success (from its MCAP segments);
@@ -129,10 +132,11 @@ def episodes(
         fail([f"{run}: {what}; pass a run folder like runs/lift/maple/seed_0"])
     if not any(episodes_dir(run).glob("segment_*.mcap")):
         fail([f"{run}: no episode logs (episodes/segment_*.mcap); was logging.mcap off?"])
-    if out is not None and video is None:
-        fail(["--out: give --video N too (the episode to film)"])
+    for name, given in (("--out", out), ("--camera", camera)):
+        if given is not None and video is None:
+            fail([f"{name}: give --video N too (the episode to film)"])
     if video is not None:
-        _film(run, video, out, as_json)
+        _film(run, video, out, camera, as_json)
         return
     got = read_episodes(run)
     for i, e in enumerate(got.episodes):
@@ -169,7 +173,7 @@ def episodes(
     stdout.print(t)
 
 
-def _film(run: Path, index: int, out: Path | None, as_json: bool) -> None:
+def _film(run: Path, index: int, out: Path | None, camera: str | None, as_json: bool) -> None:
     """`maple episodes RUN --video N`: replay, check against the log, write the MP4."""
     from maple_cli.cli.rollout import video_problem
     from maple_cli.logging.video import write_mp4
@@ -182,7 +186,7 @@ def _film(run: Path, index: int, out: Path | None, as_json: bool) -> None:
         fail([problem.replace("--video", "--out", 1)])
     try:
         logged_episode(run, index)  # bad input before the (slow) build
-        got = replay(run, index)
+        got = replay(run, index, camera)
     except (ReplayError, RunFolderError) as exc:
         fail([str(exc)])
     write_mp4(out, got.frames, got.fps)
