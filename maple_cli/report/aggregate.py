@@ -19,6 +19,9 @@ TASK_ORDER = [
     "Lift", "Door", "PickPlaceCan", "Wipe", "Stack", "NutAssemblyRound", "Cleanup",
     "PegInsertion",
 ]  # fmt: skip
+SKILLS_PREFIX = "skills_"
+"""File-name prefix of the skill maps (written by plots, sorted into their section by render)."""
+
 METHOD_NAMES = {
     "atomic": "Atomic",
     "flat": "Flat",

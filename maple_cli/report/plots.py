@@ -15,7 +15,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from maple_cli.report.aggregate import Curve, SkillRow, method_name  # noqa: E402
+from maple_cli.report.aggregate import (  # noqa: E402
+    SKILLS_PREFIX,
+    Curve,
+    SkillRow,
+    method_name,
+)
 
 COLORS = {
     "maple": "tab:red", "non_atomic": "tab:purple", "open_loop": "tab:green",
@@ -73,7 +78,7 @@ def plot_skill_maps(skills: dict[tuple[str, str], list[SkillRow]], out: Path) ->
     """One PNG per (task, method) with solved episodes; returns the files written."""
     out.mkdir(parents=True, exist_ok=True)
     return [
-        plot_skill_map(t, m, rows, out / f"{file_stem(f'{t}_{m}', 'skills_')}.png")
+        plot_skill_map(t, m, rows, out / f"{file_stem(f'{t}_{m}', SKILLS_PREFIX)}.png")
         for (t, m), rows in sorted(skills.items())
         if rows
     ]

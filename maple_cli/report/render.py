@@ -12,7 +12,7 @@ from typing import Any
 from rich.console import Console
 from rich.table import Table
 
-from maple_cli.report.aggregate import Report, Stat, method_name
+from maple_cli.report.aggregate import SKILLS_PREFIX, Report, Stat, method_name
 from maple_cli.report.compositionality import show
 
 DASH = "–"
@@ -123,7 +123,7 @@ def print_table(rep: Report, figures: list[Path], console: Console) -> None:
 
 def split_figures(figures: list[Path]) -> tuple[list[Path], list[Path]]:
     """(learning curves, skill maps), told apart by their file names."""
-    skills = [f for f in figures if f.stem.startswith("skills_")]
+    skills = [f for f in figures if f.stem.startswith(SKILLS_PREFIX)]
     return [f for f in figures if f not in skills], skills
 
 
