@@ -563,35 +563,56 @@ def _step_values(st: PlanStep, names: dict[str, Any], when: str) -> dict[str, An
     return world
 
 
+class PlanDriver:
+    """A plan's calls one at a time, from the env's state at each call: `next()` gives the
+    next (primitive index, params in [-1, 1]) or None when the plan is over (every step
+    done, or a step needs a point that is gone). The caller steps the env; `run_episode`
+    and the runner's plan-demonstration episodes both drive a plan through it."""
+
+    def __init__(self, env: PrimitiveEnv, plan: Plan, seed: int) -> None:
+        self.env, self.plan, self.seed = env, plan, seed
+        self._step = self._repeat = self._calls = 0
+
+    def next(self) -> tuple[int, np.ndarray] | None:
+        steps = self.plan.steps
+        while self._step < len(steps) and self._repeat >= steps[self._step].repeat:
+            self._step, self._repeat = self._step + 1, 0
+        if self._step >= len(steps):
+            return None
+        st = steps[self._step]
+        names = state_names(self.env)
+        world = _step_values(st, names, f"call {self._calls + 1} of seed {self.seed}")
+        if world is None:
+            # a point the step needs is gone now (e.g. every marker wiped): on to the next step
+            self._step, self._repeat = self._step + 1, 0
+            return self.next()
+        self._repeat += 1
+        self._calls += 1
+        return st.index, to_unit(self.env.library[st.index], world, self.env)
+
+
 def run_episode(
     env: PrimitiveEnv, plan: Plan, seed: int, keep_calls: bool = False
 ) -> EpisodeResult:
     """One seeded episode of a plan; success = task success at any atomic step."""
     env.reset(seed)
+    driver = PlanDriver(env, plan, seed)
     sketch: list[str] = []
     calls: list[dict] = []
     reward_sum = 0.0
     success_any = success_final = False
     done = False
-    for st in plan.steps:
-        prim = env.library[st.index]
-        for _ in range(st.repeat):
-            if done:
-                break
-            names = state_names(env)
-            world = _step_values(st, names, f"call {len(sketch) + 1} of seed {seed}")
-            if world is None:
-                break  # a point the step needs is gone now (e.g. every marker wiped)
-            params = to_unit(prim, world, env)
-            _, reward, done, info = env.step(st.index, params)
-            sketch.append(st.primitive)
-            reward_sum += info["task_reward_sum"]
-            success_any = success_any or info["task_success_any"]
-            success_final = info["task_success"]
-            if keep_calls:
-                calls.append(
-                    {k: info[k] for k in info if k not in ("eef", "objects")} | {"reward": reward}
-                )
+    while not done and (call := driver.next()) is not None:
+        index, params = call
+        _, reward, done, info = env.step(index, params)
+        sketch.append(env.names[index])
+        reward_sum += info["task_reward_sum"]
+        success_any = success_any or info["task_success_any"]
+        success_final = info["task_success"]
+        if keep_calls:
+            calls.append(
+                {k: info[k] for k in info if k not in ("eef", "objects")} | {"reward": reward}
+            )
     extra = {}
     if hasattr(env.env, "maple_wiped_fraction"):
         extra["wiped_fraction"] = float(env.env.maple_wiped_fraction())

@@ -220,6 +220,8 @@ class Runner:
         self.info: dict[str, Any] = {}
         self.walk: SketchWalk | None = None
         """agent.sketch's walk, when the spec fixes the sketch (built in run())."""
+        self.demo_plan: Any = None
+        """train.demos' plan (maple_cli.plans.Plan), loaded in run()."""
 
     # ----------------------------------------------------------------------------- set-up
     def request_stop(self) -> None:
@@ -357,9 +359,9 @@ class Runner:
                 raise
             except Exception as e:  # a crash, not bad input: recorded below with its traceback
                 build_error = e
-        if self.env is not None and self.spec.agent.sketch.primitives:
-            try:  # a sketch naming a primitive the library lacks: before anything is written
-                self.walk = SketchWalk(self.spec.agent.sketch, self.env.names)
+        if self.env is not None:
+            try:  # a sketch or a plan the library cannot run: before anything is written
+                self._check_walk_and_plan()
             except BaseException:
                 self._close()
                 raise
@@ -407,6 +409,26 @@ class Runner:
         self._write_info("done")
         return rf.read_json(self.folder / "final.json")
 
+    def _check_walk_and_plan(self) -> None:
+        """agent.sketch's walk and train.demos' plan, checked against the env."""
+        from maple_cli.plans import load_plan
+        from maple_cli.spec import SpecError
+
+        spec = self.spec
+        if spec.agent.sketch.primitives:
+            self.walk = SketchWalk(spec.agent.sketch, self.env.names)
+        demos = spec.train.demos
+        if demos.episodes and demos.plan:
+            try:
+                self.demo_plan = load_plan(demos.plan, self.env)
+            except OSError as e:
+                raise SpecError(
+                    [
+                        f"train.demos.plan: cannot read {demos.plan} ({type(e).__name__}); "
+                        "give a plan file, e.g. specs/plans/lift.yaml"
+                    ]  # fmt: skip
+                ) from None
+
     def _films_any(self) -> bool:
         v = self.spec.logging.video
         return v.evaluations != "none" and v.episodes > 0
@@ -451,13 +473,16 @@ class Runner:
     def _loop(self) -> bool:
         spec, c = self.spec, self.c
         tr = spec.train
-        while c.warmup_steps < tr.warmup_steps:
+        demos = tr.demos.episodes if self.demo_plan is not None else 0
+        # the warm-up lasts at least until the plan demonstrations are done
+        while c.warmup_steps < tr.warmup_steps or c.train_episodes < demos:
             if self._stop:
                 self._save()
                 return False
-            steps = self._episode("train", store=True).atomic_steps
+            demo = c.train_episodes < demos
+            steps = self._episode("train", store=True, demo=demo).atomic_steps
             c.warmup_steps += steps
-            if c.warmup_steps >= tr.warmup_steps:
+            if c.warmup_steps >= tr.warmup_steps and c.train_episodes >= demos:
                 self._save()  # warm-up can be long: never redo it
         while c.epoch < tr.epochs:
             n = c.epoch + 1
@@ -528,8 +553,10 @@ class Runner:
         seed: int | None = None,
         deterministic: bool = False,
         recorder: Recorder | None = None,
+        demo: bool = False,
     ) -> EpisodeResult:
-        """One episode of calls; exploration episodes fill the buffer and the counters."""
+        """One episode of calls; exploration episodes fill the buffer and the counters.
+        `demo`: train.demos' plan makes the calls instead of the agent."""
         env, c = self.env, self.c
         if seed is None:
             seed = int(self.rng.integers(2**31 - 1))
@@ -543,8 +570,13 @@ class Runner:
         obs = env.reset(seed=seed)
         if recorder is not None:
             env.on_atomic_step = recorder.grab
+        driver = None
+        if demo:
+            from maple_cli.plans import PlanDriver
+
+            driver = PlanDriver(env, self.demo_plan, seed)
         try:
-            self._calls(env, obs, res, mode, episode_no, log, store, deterministic, recorder)
+            self._calls(env, obs, res, mode, episode_no, log, store, deterministic, driver)
         finally:
             if recorder is not None:
                 env.on_atomic_step = None
@@ -567,6 +599,7 @@ class Runner:
                     "sketch": res.sketch,
                     "epoch": c.epoch,
                     "seed": int(seed),
+                    **({"demo": True} if demo else {}),
                 },
                 sim_time=c.sim_steps * dt_sim,
             )
@@ -592,9 +625,10 @@ class Runner:
         log: bool,
         store: bool,
         deterministic: bool,
-        recorder: Recorder | None,
+        driver: Any = None,
     ) -> None:
-        """The episode's calls until its budget is spent, into `res`."""
+        """The episode's calls until its budget is spent (or `driver`'s plan is over), into
+        `res`."""
         c = self.c
         train = mode == "train"
         dt_sim = 1.0 / self.spec.task.control_freq
@@ -602,8 +636,14 @@ class Runner:
         if walk is not None:
             walk.reset()
         while True:
-            forced = walk.current() if walk is not None else None
-            a, x = self.agent.act(obs, res.calls, deterministic, primitive=forced)
+            if driver is not None:  # a plan demonstration
+                call = driver.next()
+                if call is None:
+                    break
+                a, x = call[0], np.asarray(call[1], dtype=np.float32)
+            else:
+                forced = walk.current() if walk is not None else None
+                a, x = self.agent.act(obs, res.calls, deterministic, primitive=forced)
             next_obs, r, done, info = env.step(int(a), x)
             steps = int(info["atomic_steps"])
             res.atomic_steps += steps

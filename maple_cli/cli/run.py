@@ -123,6 +123,16 @@ def run(
         "its solved final sketches) or a YAML/JSON file (a list of primitives, or `maple "
         "sketch --json`'s output). The run's baseline becomes <baseline>_sketch.",
     ),
+    demos: Path | None = typer.Option(
+        None,
+        "--demos",
+        metavar="PLAN",
+        help="Beyond the paper: start the warm-up with --demo-episodes episodes of this "
+        "scripted plan (e.g. specs/plans/lift.yaml). The run's baseline becomes <baseline>_demos.",
+    ),
+    demo_episodes: int | None = typer.Option(
+        None, "--demo-episodes", min=1, max=10_000, help="With --demos: plan episodes (20)."
+    ),
 ) -> None:
     """Train one (task, baseline, seed): warm-up, epochs of exploration and gradient steps,
     evaluations, checkpoints. Ctrl-C stops after a checkpoint; --resume continues."""
@@ -133,9 +143,22 @@ def run(
     from maple_cli.spec.loader import locate_errors, resolve_spec
 
     overrides = list(sets) + ([f"seed={seed}"] if seed is not None else [])
+    label = baseline
     if sketch is not None:
         names = read_sketch(sketch)
-        overrides += [f"agent.sketch.primitives={json.dumps(names)}", f"baseline={baseline}_sketch"]
+        label += "_sketch"
+        overrides.append(f"agent.sketch.primitives={json.dumps(names)}")
+    if demo_episodes is not None and demos is None:
+        fail(["--demo-episodes: give --demos PLAN too (the plan to demonstrate)"])
+    if demos is not None:
+        if not demos.is_file():
+            what = "is a folder" if demos.is_dir() else "no such file"
+            fail([f"--demos {demos}: {what}; give a plan file, e.g. specs/plans/lift.yaml"])
+        label += "_demos"
+        overrides += [f"train.demos.plan={json.dumps(str(demos.resolve()))}",
+                      f"train.demos.episodes={demo_episodes or 20}"]  # fmt: skip
+    if label != baseline:
+        overrides.append(f"baseline={label}")
     try:
         spec = load_checked(spec_path, baseline=baseline, budget=budget, overrides=overrides)
     except SpecError as exc:

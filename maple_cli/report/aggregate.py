@@ -31,6 +31,7 @@ METHOD_NAMES = {
     "no_reach": "MAPLE (No Reach)",
     "no_grasp": "MAPLE (No Grasp)",
     "maple_sketch": "MAPLE (fixed sketch)",
+    "maple_demos": "MAPLE + plan demos",
     "maple": "MAPLE",
 }
 """The paper's row order, MAPLE last (the ablations of its "Ablation Study" before it)."""

@@ -248,6 +248,7 @@ def resolve_spec(
     located.data["baseline"] = baseline
     located = merge(located, _overrides_from_set(overrides))
     _absolute_library_dirs(located)
+    _absolute_demo_plan(located)
     return located
 
 
@@ -263,6 +264,18 @@ def _absolute_library_dirs(located: Located) -> None:
         if isinstance(d, str) and mark and "\0" not in d and not Path(d).is_absolute():
             base = Path(mark.file).parent if Path(mark.file).exists() else Path.cwd()
             dirs[i] = str((base / d).resolve())
+
+
+def _absolute_demo_plan(located: Located) -> None:
+    """A relative train.demos.plan becomes absolute, relative to the file that set it (the
+    command line's --set: the working folder), as library.dirs."""
+    train = located.data.get("train")
+    demos = train.get("demos") if isinstance(train, dict) else None
+    plan = demos.get("plan") if isinstance(demos, dict) else None
+    mark = located.marks.get(("train", "demos", "plan"))
+    if isinstance(plan, str) and plan and "\0" not in plan and not Path(plan).is_absolute():
+        base = Path(mark.file).parent if mark and Path(mark.file).exists() else Path.cwd()
+        demos["plan"] = str((base / plan).resolve())
 
 
 def load_spec(

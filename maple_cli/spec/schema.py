@@ -371,6 +371,24 @@ class AgentSpec(Strict):
     """open_loop only: size of the call-index one-hot input (at most horizon calls)."""
 
 
+class DemoSpec(Strict):
+    """Scripted-plan episodes in the warm-up: BEYOND THE PAPER, a labelled option (a run
+    with them is `<baseline>_demos`; `maple run --demos PLAN`). The first `episodes`
+    exploration episodes of the warm-up follow the plan (its calls as a policy would emit
+    them) and fill the replay buffer like any other; the rest of the run is unchanged."""
+
+    episodes: Count = 0
+    """Plan episodes at the start of the warm-up (0: none, the paper)."""
+    plan: str | None = Field(None, max_length=4096)
+    """The plan file (a path; relative paths are relative to the file that set it)."""
+
+    @model_validator(mode="after")
+    def _plan_given(self) -> DemoSpec:
+        if self.episodes and not self.plan:
+            raise ValueError(f"episodes {self.episodes} needs a plan: set train.demos.plan")
+        return self
+
+
 class TrainSpec(Strict):
     """How long to train: epochs of exploration then gradient steps (Algorithm 1)."""
 
@@ -384,6 +402,8 @@ class TrainSpec(Strict):
     """Gradient steps per epoch."""
     checkpoint_every: PositiveCount = 10
     """Epochs between checkpoints (one is always written at the end)."""
+    demos: DemoSpec = Field(default_factory=DemoSpec)
+    """Scripted-plan episodes in the warm-up (off: the paper; a labelled option)."""
 
 
 class EvalSpec(Strict):
@@ -472,6 +492,29 @@ class ExperimentSpec(Strict):
                 f"the limit of {MAX_NETWORK_BYTES / 2**30:g} GiB; use smaller layers"
             )
         return agent
+
+    @field_validator("agent")
+    @classmethod
+    def _sketch_labelled(cls, agent: AgentSpec, info: ValidationInfo) -> AgentSpec:
+        baseline = str(info.data.get("baseline", ""))
+        if agent.sketch.primitives and "sketch" not in baseline.split("_")[1:]:
+            raise ValueError(
+                f"sketch: a fixed-sketch run is labelled <baseline>_sketch (baseline is "
+                f"'{baseline}'); use `maple run SPEC --sketch FILE_OR_RUN`, which sets both"
+            )
+        return agent
+
+    @field_validator("train")
+    @classmethod
+    def _demos_labelled(cls, train: TrainSpec, info: ValidationInfo) -> TrainSpec:
+        baseline = str(info.data.get("baseline", ""))
+        if train.demos.episodes and "demos" not in baseline.split("_")[1:]:
+            raise ValueError(
+                f"demos: plan episodes leave the paper's method, so such a run is labelled "
+                f"<baseline>_demos (baseline is '{baseline}'); use `maple run SPEC --demos "
+                "PLAN`, which sets both"
+            )
+        return train
 
     @field_validator("name")
     @classmethod
