@@ -456,6 +456,17 @@ class LoggingSpec(Strict):
     """Evaluation videos (`videos/`): the final evaluation's first episode by default."""
 
 
+def _require_label(info: ValidationInfo, tag: str, what: str, option: str) -> None:
+    """Options that change the method label their runs: the baseline must carry `_<tag>`
+    (`maple run` sets it), so their numbers never sit in another method's row."""
+    baseline = str(info.data.get("baseline", ""))
+    if tag not in baseline.split("_")[1:]:
+        raise ValueError(
+            f"{tag}: {what} is labelled <baseline>_{tag} (baseline is '{baseline}'); use "
+            f"`maple run SPEC {option}`, which sets both"
+        )
+
+
 class ExperimentSpec(Strict):
     """One (task, method, seed) experiment, fully resolved."""
 
@@ -496,24 +507,15 @@ class ExperimentSpec(Strict):
     @field_validator("agent")
     @classmethod
     def _sketch_labelled(cls, agent: AgentSpec, info: ValidationInfo) -> AgentSpec:
-        baseline = str(info.data.get("baseline", ""))
-        if agent.sketch.primitives and "sketch" not in baseline.split("_")[1:]:
-            raise ValueError(
-                f"sketch: a fixed-sketch run is labelled <baseline>_sketch (baseline is "
-                f"'{baseline}'); use `maple run SPEC --sketch FILE_OR_RUN`, which sets both"
-            )
+        if agent.sketch.primitives:
+            _require_label(info, "sketch", "a fixed-sketch run", "--sketch FILE_OR_RUN")
         return agent
 
     @field_validator("train")
     @classmethod
     def _demos_labelled(cls, train: TrainSpec, info: ValidationInfo) -> TrainSpec:
-        baseline = str(info.data.get("baseline", ""))
-        if train.demos.episodes and "demos" not in baseline.split("_")[1:]:
-            raise ValueError(
-                f"demos: plan episodes leave the paper's method, so such a run is labelled "
-                f"<baseline>_demos (baseline is '{baseline}'); use `maple run SPEC --demos "
-                "PLAN`, which sets both"
-            )
+        if train.demos.episodes:
+            _require_label(info, "demos", "a run with plan demonstrations", "--demos PLAN")
         return train
 
     @field_validator("name")
