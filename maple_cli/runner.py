@@ -239,9 +239,11 @@ class Runner:
         self.agent = make_agent(
             env.obs_dim, list(env.param_dims), spec.agent, device=self.device, seed=spec.seed
         )
-        self.buffer = ReplayBuffer(
-            spec.agent.buffer_size, env.obs_dim, env.max_param_dim, spec.agent.max_calls
-        )
+        self.buffer = None  # an on-policy agent (DAC) keeps its own rollout
+        if not self.agent.on_policy:
+            self.buffer = ReplayBuffer(
+                spec.agent.buffer_size, env.obs_dim, env.max_param_dim, spec.agent.max_calls
+            )
         self.rng = np.random.default_rng([spec.seed, 0])
         self.eval_seeds = np.random.SeedSequence([spec.seed, 1]).generate_state(
             max(spec.eval.episodes, spec.eval.final_episodes)
@@ -306,7 +308,7 @@ class Runner:
         state = {
             "format": CHECKPOINT_FORMAT,
             "agent": self.agent.state_dict(),
-            "buffer": self.buffer.state_dict(),
+            "buffer": self.buffer.state_dict() if self.buffer is not None else None,
             "rng": {
                 "runner": self.rng.bit_generator.state,
                 "numpy": np.random.get_state(),
@@ -322,7 +324,8 @@ class Runner:
 
     def _load(self, state: dict[str, Any]) -> None:
         self.agent.load_state_dict(state["agent"])
-        self.buffer.load_state_dict(state["buffer"])
+        if self.buffer is not None:
+            self.buffer.load_state_dict(state["buffer"])
         rng = state["rng"]
         self.rng.bit_generator.state = rng["runner"]
         np.random.set_state(rng["numpy"])
@@ -520,6 +523,9 @@ class Runner:
         spec, c = self.spec, self.c
         acc = c.since_eval
         bs = spec.agent.batch_size
+        if self.buffer is None:  # on-policy: the agent updated during the episodes
+            c.epoch_train_steps = spec.train.train_steps_per_epoch
+            return True
         while c.epoch_train_steps < spec.train.train_steps_per_epoch:
             if self._stop:
                 return False
@@ -661,6 +667,8 @@ class Runner:
                     sim_time=c.sim_steps * dt_sim,
                 )
             if info.get("discard"):
+                if store and self.buffer is None:
+                    self.agent.drop_pending()
                 break  # overran the budget: outside the episode, not a transition
             nxt, walked_out = NO_NEXT_ACTION, False
             if walk is not None:
@@ -668,7 +676,9 @@ class Runner:
                 following = walk.current()
                 walked_out = following is None
                 nxt = NO_NEXT_ACTION if walked_out else following
-            if store:
+            if store and self.buffer is None:  # on-policy: the agent's rollout
+                self._on_policy_step(float(r), next_obs, done or walked_out)
+            elif store:
                 # Never terminal: the episode's end is its time limit, so the target
                 # bootstraps through the last call too (see the module docstring); only
                 # a fixed sketch's walk ends in a terminal state.
@@ -685,6 +695,22 @@ class Runner:
             obs = next_obs
             if done or walked_out:
                 break
+
+    def _on_policy_step(self, reward: float, next_obs: np.ndarray, end: bool) -> None:
+        """Hand a transition to an on-policy agent; a finished rollout's update is counted
+        and its losses go into the next metrics row like the gradient steps' do."""
+        c = self.c
+        t0 = time.perf_counter()
+        out = self.agent.observe(reward, next_obs, end)
+        c.transitions += 1
+        if out is None:
+            return
+        acc = c.since_eval
+        acc.train_s += time.perf_counter() - t0
+        acc.updates += 1
+        c.grad_steps += 1
+        for k, v in out.items():
+            acc.loss_sums[k] = acc.loss_sums.get(k, 0.0) + float(v)
 
     def _norm(self, task_reward: float) -> float:
         """The paper's 0-100 episode score: summed task reward / (horizon x reward_scale)."""

@@ -17,6 +17,14 @@ baselines:
     description: The task policy sees only the call index within the episode.
     overrides:
       agent: {method: open_loop}
+  dac:
+    description: >-
+      DAC (Zhang and Whiteson 2019), the paper's options baseline: 4 options over the atomic
+      action, PPO on both augmented MDPs, the DAC authors' hyperparameters (agent.dac).
+    overrides:
+      library: {names: [atomic]}
+      affordances: {scale: 0.0}
+      agent: {method: dac}
   non_atomic:
     description: MAPLE with the atomic primitive removed from the library.
     overrides:

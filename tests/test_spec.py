@@ -18,7 +18,9 @@ ROOT = Path(__file__).resolve().parents[1]
 TASK_SPECS = sorted(
     p for p in (ROOT / "specs").glob("*.yaml") if p.stem not in {"defaults", "baselines", "budgets"}
 )
-BASELINES = ["maple", "atomic", "flat", "open_loop", "non_atomic", "no_aff", "no_reach", "no_grasp"]
+BASELINES = [
+    "maple", "atomic", "flat", "open_loop", "dac", "non_atomic", "no_aff", "no_reach", "no_grasp",
+]  # fmt: skip
 
 
 def maple(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess[str]:
@@ -46,8 +48,9 @@ def test_every_task_resolves_under_every_baseline(spec_path: Path, baseline: str
     spec = load_spec(spec_path, baseline=baseline)
     assert spec.baseline == baseline
     names = spec.library.names
-    if baseline == "atomic":
+    if baseline in ("atomic", "dac"):
         assert names == ["atomic"] and spec.affordances.scale == 0
+        assert spec.agent.method == ("dac" if baseline == "dac" else "maple")
     elif baseline == "non_atomic":
         assert "atomic" not in names and len(names) >= 2
     elif baseline in ("no_reach", "no_grasp"):
@@ -60,6 +63,13 @@ def test_every_task_resolves_under_every_baseline(spec_path: Path, baseline: str
         assert names[0] == "atomic"
         assert spec.affordances.scale == 15.0
     assert len(load_library(spec)) == len(names)
+
+
+def test_dac_hyperparameters_are_the_dac_authors() -> None:
+    d = load_spec(ROOT / "specs/lift.yaml", baseline="dac").agent.dac
+    assert (d.options, d.hidden_sizes, d.lr, d.adam_eps) == (4, [64, 64], 3e-4, 1e-5)
+    assert (d.rollout, d.epochs, d.minibatch, d.clip) == (2048, 5, 64, 0.2)
+    assert (d.gae_lambda, d.entropy_weight, d.grad_clip) == (0.95, 0.01, 0.5)
 
 
 def test_paper_hyperparameters_are_the_defaults() -> None:

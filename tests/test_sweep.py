@@ -72,7 +72,7 @@ def test_dry_run_json_lists_the_grid(tmp_path: Path) -> None:
     )
     assert not any(tmp_path.iterdir()), "a dry run writes nothing"
 
-    # No SPECS: every task spec of specs/, the paper grid (8 tasks x (5 methods + 3
+    # No SPECS: every task spec of specs/, the paper grid (8 tasks x (6 methods + 3
     # ablations) x 5 seeds).
     res = sweep("--seeds", "0-4", "--dry-run", "--json", "--runs-dir", str(tmp_path))
     assert res.returncode == 0, res.stderr
@@ -80,9 +80,10 @@ def test_dry_run_json_lists_the_grid(tmp_path: Path) -> None:
     tasks = sorted(p.stem for p in (ROOT / "specs").glob("*.yaml"))
     tasks = [t for t in tasks if t not in ("defaults", "baselines", "budgets")]
     assert doc["baselines"] == [
-        "maple", "atomic", "flat", "open_loop", "non_atomic", "no_aff", "no_reach", "no_grasp"
+        "maple", "atomic", "flat", "open_loop", "dac", "non_atomic", "no_aff", "no_reach",
+        "no_grasp",
     ]  # fmt: skip
-    assert doc["total"] == len(tasks) * 8 * 5 == 320
+    assert doc["total"] == len(tasks) * 9 * 5 == 360
 
 
 @pytest.mark.parametrize(

@@ -92,6 +92,9 @@ def keep_freed_memory() -> None:
 class Agent:
     """Hierarchical SAC over a primitive library; see the module docstring for the losses."""
 
+    on_policy = False
+    """Off-policy: the runner stores transitions in its replay buffer and calls update()."""
+
     def __init__(
         self,
         obs_dim: int,
@@ -351,6 +354,11 @@ class Agent:
 
 def make_agent(
     obs_dim: int, param_dims: list[int], spec: AgentSpec, *, device: torch.device, seed: int
-) -> Agent:
-    """The agent that `spec.method` names (maple, flat or open_loop)."""
+):
+    """The agent that `spec.method` names (maple, flat, open_loop: this module's Agent;
+    dac: agents.dac.DACAgent)."""
+    if spec.method == "dac":
+        from maple_cli.agents.dac import DACAgent
+
+        return DACAgent(obs_dim, param_dims, spec, device=device, seed=seed)
     return Agent(obs_dim, param_dims, spec, device=device, seed=seed)

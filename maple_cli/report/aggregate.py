@@ -26,6 +26,7 @@ METHOD_NAMES = {
     "atomic": "Atomic",
     "flat": "Flat",
     "open_loop": "Open Loop",
+    "dac": "DAC",
     "non_atomic": "MAPLE (Non-Atomic)",
     "no_aff": "MAPLE (No Aff)",
     "no_reach": "MAPLE (No Reach)",

@@ -306,12 +306,45 @@ class SketchSpec(Strict):
     """Atomic calls after the sketch (paper: 10); they need `atomic` in the library."""
 
 
+class DACSpec(Strict):
+    """DAC + PPO (agent.method dac, the paper's options baseline). Defaults: the DAC
+    authors' code (github.com/ShangtongZhang/DeepRL, branch DAC, template_jobs.py
+    `a_squared_c_ppo_continuous`), which the MAPLE paper used with its hyperparameters."""
+
+    options: int = Field(4, ge=1, le=64)
+    """Number of options (DAC: 4)."""
+    hidden_sizes: list[PositiveInt] = Field(
+        default_factory=lambda: [64, 64], min_length=1, max_length=MAX_LAYERS
+    )
+    """Every body's hidden layers, ReLU (DAC: 64x64)."""
+    lr: float = Field(3e-4, gt=0, le=1)
+    """Adam learning rate (DAC: 3e-4)."""
+    adam_eps: float = Field(1e-5, gt=0, le=1)
+    """Adam epsilon (DAC: 1e-5)."""
+    rollout: int = Field(2048, gt=0, le=MAX_BUFFER)
+    """Atomic steps per PPO update (DAC: 2048)."""
+    epochs: int = Field(5, gt=0, le=1000)
+    """PPO passes over each rollout, per MDP (DAC: 5)."""
+    minibatch: int = Field(64, gt=0, le=MAX_BUFFER)
+    """PPO minibatch (DAC: 64)."""
+    clip: float = Field(0.2, gt=0, le=1)
+    """PPO ratio clip (DAC: 0.2)."""
+    gae_lambda: float = Field(0.95, ge=0, le=1)
+    """GAE lambda (DAC: 0.95); the discount is agent.gamma (DAC: 0.99)."""
+    entropy_weight: float = Field(0.01, ge=0, le=MAX_FACTOR)
+    """Weight of the high MDP's policy entropy (DAC: 0.01)."""
+    grad_clip: float = Field(0.5, gt=0, le=MAX_FACTOR)
+    """Gradient-norm clip (DAC: 0.5)."""
+
+
 class AgentSpec(Strict):
     """Hierarchical SAC hyperparameters (paper Table of hyperparameters)."""
 
-    method: Literal["maple", "flat", "open_loop"] = "maple"
+    method: Literal["maple", "flat", "open_loop", "dac"] = "maple"
     """maple: parameters conditioned on the primitive; flat: primitive and parameters sampled
-    independently; open_loop: the task policy sees only the call index within the episode."""
+    independently; open_loop: the task policy sees only the call index within the episode;
+    dac: DAC + PPO options on the atomic action (agent.dac; the other agent fields but
+    gamma do not apply)."""
     hidden_sizes: list[PositiveInt] = Field(
         default_factory=lambda: [256, 256], min_length=1, max_length=MAX_LAYERS
     )
@@ -342,6 +375,8 @@ class AgentSpec(Strict):
     """Parameter-policy entropy target; null means -max_a d_a (paper)."""
     high_entropy: EntropySchedule = Field(default_factory=EntropySchedule)
     """The high-initial-entropy phase (paper: the first 200 epochs)."""
+    dac: DACSpec = Field(default_factory=DACSpec)
+    """DAC's settings (method dac only)."""
     sketch: SketchSpec = Field(default_factory=SketchSpec)
     """A fixed task sketch for transfer (off by default: the task policy chooses)."""
     backup_entropy: bool = True
@@ -501,6 +536,17 @@ class ExperimentSpec(Strict):
                 f"hidden_sizes {agent.hidden_sizes} with batch_size {agent.batch_size} and "
                 f"{k} primitives need about {need / 2**30:,.1f} GiB for the networks, over "
                 f"the limit of {MAX_NETWORK_BYTES / 2**30:g} GiB; use smaller layers"
+            )
+        return agent
+
+    @field_validator("agent")
+    @classmethod
+    def _dac_on_one_primitive(cls, agent: AgentSpec, info: ValidationInfo) -> AgentSpec:
+        library = info.data.get("library")
+        if agent.method == "dac" and library is not None and len(library.names) != 1:
+            raise ValueError(
+                f"method dac: DAC runs on the atomic action alone, not a library of "
+                f"{len(library.names)} primitives; use --baseline dac (library [atomic])"
             )
         return agent
 
