@@ -189,7 +189,7 @@ def run_pair(budget: str, seed: int, overrides: list[str], runs: Path) -> dict:
             "--budget", budget, "--seed", str(seed), "--runs-dir", str(runs), "--no-progress",
             "--set", "logging.video.evaluations=none", *sets]  # fmt: skip
     theirs = [sys.executable, __file__, "--worker", "--budget", budget, "--seed", str(seed),
-              "--runs-dir", str(runs), *[a for o in overrides for a in ("--set", o)]]  # fmt: skip
+              "--runs-dir", str(runs), *sets]  # fmt: skip
     procs = {
         "maple": subprocess.Popen(ours, cwd=ROOT, env=env),
         "sb3": subprocess.Popen(theirs, cwd=ROOT, env=env),
@@ -210,43 +210,31 @@ def run_pair(budget: str, seed: int, overrides: list[str], runs: Path) -> dict:
     return {"seed": seed, "cpu_s": cpu, "wall_s": wall}
 
 
-def rows(path: Path) -> list[dict]:
-    if not path.is_file():
-        return []
-    return [json.loads(x) for x in path.read_text().splitlines() if x.strip()]
+def method_record(folder: Path, timing: dict, key: str) -> dict:
+    """One method's curve, final figures and times from its run folder."""
+    from maple_cli.run_folder import MetricsFile
+
+    final = json.loads((folder / "final.json").read_text())
+    return {
+        "curve": [
+            (r["atomic_steps"], r["success_rate"], r["reward_norm"])
+            for r in MetricsFile(folder / "metrics.jsonl").rows()
+        ],
+        "final_success": final["success_rate"],
+        "final_reward_norm": final["reward_norm"],
+        "atomic_steps": final["atomic_steps"],
+        "wall_s": timing.get("wall_s", {}).get(key),
+        "cpu_s": timing.get("cpu_s", {}).get(key),
+    }
 
 
 def summarise(runs: Path, seeds: list[int], timing: dict[int, dict], budget: str) -> dict:
     out: dict = {"budget": budget, "task": "Lift", "seeds": seeds, "runs": {}}
     for s in seeds:
-        ours, theirs = maple_folder(runs, s), sb3_folder(runs, s)
-        mine = json.loads((ours / "final.json").read_text())
-        sb3 = json.loads((theirs / "final.json").read_text())
-        steps = mine["atomic_steps"]
         t = timing.get(s, {})
         out["runs"][s] = {
-            "maple_atomic": {
-                "curve": [
-                    (r["atomic_steps"], r["success_rate"], r["reward_norm"])
-                    for r in rows(ours / "metrics.jsonl")
-                ],  # fmt: skip
-                "final_success": mine["success_rate"],
-                "final_reward_norm": mine["reward_norm"],
-                "atomic_steps": steps,
-                "wall_s": t.get("wall_s", {}).get("maple"),
-                "cpu_s": t.get("cpu_s", {}).get("maple"),
-            },
-            "sb3_sac": {
-                "curve": [
-                    (r["atomic_steps"], r["success_rate"], r["reward_norm"])
-                    for r in rows(theirs / "metrics.jsonl")
-                ],  # fmt: skip
-                "final_success": sb3["success_rate"],
-                "final_reward_norm": sb3["reward_norm"],
-                "atomic_steps": sb3["atomic_steps"],
-                "wall_s": t.get("wall_s", {}).get("sb3"),
-                "cpu_s": t.get("cpu_s", {}).get("sb3"),
-            },
+            "maple_atomic": method_record(maple_folder(runs, s), t, "maple"),
+            "sb3_sac": method_record(sb3_folder(runs, s), t, "sb3"),
         }
     return out
 

@@ -571,7 +571,7 @@ class PlanDriver:
 
     def __init__(self, env: PrimitiveEnv, plan: Plan, seed: int) -> None:
         self.env, self.plan, self.seed = env, plan, seed
-        self._step = self._repeat = self._calls = 0
+        self._step = self._repeat = 0
 
     def next(self) -> tuple[int, np.ndarray] | None:
         steps = self.plan.steps
@@ -581,13 +581,12 @@ class PlanDriver:
             return None
         st = steps[self._step]
         names = state_names(self.env)
-        world = _step_values(st, names, f"call {self._calls + 1} of seed {self.seed}")
+        world = _step_values(st, names, f"call {self.env.calls + 1} of seed {self.seed}")
         if world is None:
             # a point the step needs is gone now (e.g. every marker wiped): on to the next step
             self._step, self._repeat = self._step + 1, 0
             return self.next()
         self._repeat += 1
-        self._calls += 1
         return st.index, to_unit(self.env.library[st.index], world, self.env)
 
 

@@ -18,7 +18,7 @@ import numpy as np
 
 from maple_cli import run_folder as rf
 from maple_cli.logging.readers import read_calls, read_episodes
-from maple_cli.logging.video import Recorder
+from maple_cli.logging.video import Recorder, camera_names
 
 
 class ReplayError(Exception):
@@ -87,8 +87,7 @@ def replay(run: Path, index: int, camera: str | None = None) -> Replay:
                 f"{run}: episode #{index} calls {', '.join(unknown)}, which the run's library "
                 f"lacks ({', '.join(names)}); its spec.yaml is not the one it ran with"
             )
-        model = env.env.sim.model
-        cameras = [model.camera_id2name(i) for i in range(model.ncam)]
+        cameras = camera_names(env)
         camera = camera or v.camera
         if camera not in cameras:
             raise ReplayError(

@@ -42,7 +42,7 @@ from maple_cli import run_folder as rf
 from maple_cli.agents.buffer import NO_NEXT_ACTION
 from maple_cli.agents.sketch import SketchWalk
 from maple_cli.logging.mcap_log import EpisodeLogger
-from maple_cli.logging.video import Recorder, write_mp4
+from maple_cli.logging.video import Recorder, camera_names, write_mp4
 from maple_cli.run_folder import RunFolderError, read_run_file
 from maple_cli.spec.reader import YamlProblem, parse_yaml
 from maple_cli.spec.schema import ExperimentSpec
@@ -442,8 +442,7 @@ class Runner:
             return
         from maple_cli.spec import SpecError
 
-        model = self.env.env.sim.model
-        names = [model.camera_id2name(i) for i in range(model.ncam)]
+        names = camera_names(self.env)
         camera = self.spec.logging.video.camera
         if camera not in names:
             raise SpecError(

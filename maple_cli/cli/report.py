@@ -177,15 +177,14 @@ def _film(run: Path, index: int, out: Path | None, camera: str | None, as_json: 
     """`maple episodes RUN --video N`: replay, check against the log, write the MP4."""
     from maple_cli.cli.rollout import video_problem
     from maple_cli.logging.video import write_mp4
-    from maple_cli.replay import ReplayError, logged_episode, replay
+    from maple_cli.replay import ReplayError, replay
     from maple_cli.run_folder import RunFolderError
 
     out = out if out is not None else run / "videos" / f"episode_{index}.mp4"
     problem = video_problem(out)
     if problem:
         fail([problem.replace("--video", "--out", 1)])
-    try:
-        logged_episode(run, index)  # bad input before the (slow) build
+    try:  # replay() reads and checks the log before it builds the task
         got = replay(run, index, camera)
     except (ReplayError, RunFolderError) as exc:
         fail([str(exc)])

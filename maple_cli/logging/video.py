@@ -42,6 +42,12 @@ class Recorder:
         self.seconds += time.perf_counter() - t0
 
 
+def camera_names(env) -> list[str]:
+    """The cameras of a PrimitiveEnv's task, in the model's order."""
+    model = env.env.sim.model
+    return [model.camera_id2name(i) for i in range(model.ncam)]
+
+
 def label_frame(frame: np.ndarray, text: str, corner: str = "") -> np.ndarray:
     """The frame with `text` top left and `corner` top right, white on a dark band."""
     from PIL import Image, ImageDraw, ImageFont
