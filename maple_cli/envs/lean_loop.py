@@ -22,7 +22,9 @@ floating-point operations, so the state trajectory is robosuite's, bit for bit:
   `data.ctrl`;
 - observables are sampled on robosuite's schedule (one timer shared by observables that have
   the same rate and no delay), then the reward, `_post_action` and the observation dict are
-  robosuite's.
+  robosuite's (a task may carry an exact, faster version of its per-step code, which
+  PrimitiveEnv switches on with this loop through the task's `lean_task_code` flag:
+  MapleWipe's marker test, see maple_cli.envs.tasks).
 
 The goal, gains, nullspace posture and coupling are read from robosuite's controller after
 each policy substep, and the torque limits from the model's actuator ranges (as robosuite

@@ -48,6 +48,10 @@ class PrimitiveEnv:
                         "set task.control_loop: robosuite"
                     ]
                 ) from None
+        if hasattr(env, "lean_task_code"):
+            # a task's exact, faster per-step code (MapleWipe's marker test) goes with the
+            # lean loop; robosuite's loop runs robosuite's own
+            env.lean_task_code = self._lean is not None
         self._env_step = env.step if self._lean is None else self._lean.step
         atomic_dim = self.ctrl.atomic_dim
         self.atomic_dim = atomic_dim

@@ -15,8 +15,10 @@ from robosuite.models.arenas import TableArena
 from robosuite.utils.observables import Observable, sensor
 from robosuite.utils.transform_utils import convert_quat
 
+from maple_cli.envs.lean_task import LeanTaskCode
 
-class TableTopTask(ManipulationEnv):
+
+class TableTopTask(LeanTaskCode, ManipulationEnv):
     """A ManipulationEnv on a table at `table_offset` (reference: (-0.075, 0, 0.8))."""
 
     def __init__(

@@ -40,6 +40,7 @@ from robosuite.models.tasks import ManipulationTask
 from robosuite.utils.mjcf_utils import CustomMaterial
 from robosuite.utils.placement_samplers import UniformRandomSampler
 
+from maple_cli.envs.lean_task import LeanTaskCode
 from maple_cli.envs.table_task import table_arena
 
 TABLE_OFFSET = (-0.075, 0.0, 0.8)
@@ -52,8 +53,9 @@ def quat_yaw(q_wxyz: np.ndarray) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-class MapleTask:
-    """Mixin: the interface maple needs from a task (points, yaws, the names it exposes)."""
+class MapleTask(LeanTaskCode):
+    """Mixin: the interface maple needs from a task (points, yaws, the names it exposes),
+    and the lean loop's exact task code (maple_cli.envs.lean_task)."""
 
     point_names: tuple[str, ...] = ()
     yaw_names: tuple[str, ...] = ()
@@ -271,6 +273,76 @@ class MapleWipe(MapleTask, Wipe):
         self._maple_marker_ids = np.array(
             [model.body_name2id(m.root_body) for m in self._maple_markers]
         )
+        self._maple_corner_ids: dict[tuple, list[int]] = {}
+
+    # With `lean_task_code` (the lean loop's), the marker test and the unwiped centroid below
+    # run on all markers at once (numpy, cached body ids) instead of robosuite's per-marker Python,
+    # which was a third of a lean Wipe step. The results are robosuite's exactly:
+    # `_get_active_markers` prunes with a vectorised test and a margin far above its
+    # rounding, then decides each remaining marker with robosuite's own scalar arithmetic;
+    # `_get_wipe_information` sums the same positions in the same order.
+
+    _LEAN_MARGIN = 1e-9
+    """Slack of the vectorised pre-test (its rounding differs from robosuite's by ~1e-16)."""
+
+    def _get_active_markers(self, c_geoms):
+        if not self.lean_task_code:
+            return super()._get_active_markers(c_geoms)
+        if self.sim.data.ncon == 0:
+            return []
+        key = tuple(c_geoms[:4])
+        ids = self._maple_corner_ids.get(key)
+        if ids is None:
+            ids = self._maple_corner_ids[key] = [self.sim.model.geom_name2id(g) for g in key]
+        data = self.sim.data
+        c1, c2, c3, c4 = (np.array(data.geom_xpos[i]) for i in ids)
+        v1 = c1 - c2
+        v1 /= np.linalg.norm(v1)
+        v2 = c4 - c2
+        v2 /= np.linalg.norm(v2)
+        n = np.cross(v1, v2)
+        n /= np.linalg.norm(n)
+        # corners in the plane's frame, in robosuite's order (t1, t2, t4, t3)
+        corners = [np.array([np.dot(c - c2, v1), np.dot(c - c2, v2)]) for c in (c1, c2, c4, c3)]
+        pos = data.body_xpos[self._maple_marker_ids]
+        v = pos - c2
+        dist = v @ n
+        eps = self._LEAN_MARGIN
+        near = (dist > -eps) & (dist < 0.02 + eps)
+        if not near.any():
+            return []
+        proj = pos - dist[:, None] * n
+        pp = np.stack([(proj - c2) @ v1, (proj - c2) @ v2], axis=1)
+        inside = near.copy()
+        for a, b in zip(corners, corners[1:] + corners[:1], strict=True):
+            inside &= (b[0] - a[0]) * (pp[:, 1] - a[1]) - (pp[:, 0] - a[0]) * (b[1] - a[1]) < eps
+        active = []
+        for i in np.flatnonzero(inside):  # robosuite's own test on the few left
+            if _in_wiper(np.array(pos[i]), c2, v1, v2, n, corners):
+                active.append(self._maple_markers[i])
+        return active
+
+    def _get_wipe_information(self):
+        if not self.lean_task_code:
+            return super()._get_wipe_information()
+        mean_pos_to_things_to_wipe = np.zeros(3)
+        wipe_centroid = np.zeros(3)
+        max_radius = 0
+        if len(self.wiped_markers) < self.num_markers:
+            wiped = set(self.wiped_markers)
+            keep = [i for i, m in enumerate(self._maple_markers) if m not in wiped]
+            pos = self.sim.data.body_xpos[self._maple_marker_ids[keep]]
+            if keep:
+                # a row-wise reduction over axis 0 adds the rows in order, as robosuite's loop
+                wipe_centroid = np.add.reduce(pos, axis=0) / max(1, len(keep))
+            arms = self.robots[0].arms
+            to_centroid = [wipe_centroid - self._get_eef_xpos(arm) for arm in arms]
+            mean_pos_to_things_to_wipe = to_centroid[
+                np.argmin([np.linalg.norm(x) for x in to_centroid])
+            ]
+            if keep:
+                max_radius = np.max(np.linalg.norm(pos - wipe_centroid, axis=1))
+        return max_radius, wipe_centroid, mean_pos_to_things_to_wipe
 
     def maple_points(self) -> dict[str, np.ndarray]:
         wiped = set(self.wiped_markers)
@@ -284,6 +356,28 @@ class MapleWipe(MapleTask, Wipe):
 
     def maple_wiped_fraction(self) -> float:
         return len(self.wiped_markers) / max(1, len(self._maple_markers))
+
+
+def _in_wiper(marker_pos, c2, v1, v2, n, corners) -> bool:
+    """robosuite 1.5.2's per-marker test of `Wipe._get_active_markers`, its arithmetic in its
+    order: within 2 cm above the wiper's plane and inside its four corners."""
+    v = marker_pos - c2
+    dist = np.dot(v, n)
+    projected_point = np.array(marker_pos) - dist * n
+    if not (dist > 0.0 and dist < 0.02):
+        return False
+    p = np.array([np.dot(projected_point - c2, v1), np.dot(projected_point - c2, v2)])
+
+    def is_left(p0, p1, p2):
+        return (p1[0] - p0[0]) * (p2[1] - p0[1]) - (p2[0] - p0[0]) * (p1[1] - p0[1])
+
+    x, y, z, w = corners
+    return (
+        is_left(x, y, p) < 0
+        and is_left(y, z, p) < 0
+        and is_left(z, w, p) < 0
+        and is_left(w, x, p) < 0
+    )
 
 
 TASKS: dict[str, type] = {
