@@ -101,6 +101,24 @@ class EpisodeResult:
     """Atomic steps of each call of the sketch (the skill maps' segment widths)."""
 
 
+@dataclass(frozen=True)
+class _EpisodeHow:
+    """How one episode's calls are made and where they go."""
+
+    mode: str
+    """"train" (exploration) or "eval"."""
+    number: int
+    """The episode's number within its mode (the log's episode index)."""
+    log: bool
+    """Log its calls and summary."""
+    store: bool
+    """Hand its transitions to the buffer (or an on-policy agent's rollout)."""
+    deterministic: bool
+    """The policy's mean action instead of a sample."""
+    driver: Any = None
+    """A PlanDriver making the calls (train.demos), or None: the agent makes them."""
+
+
 @dataclass
 class SinceEval:
     """What the gradient steps since the last evaluation add up to (its metrics row)."""
@@ -581,7 +599,8 @@ class Runner:
 
             driver = PlanDriver(env, self.demo_plan, seed)
         try:
-            self._calls(env, obs, res, mode, episode_no, log, store, deterministic, driver)
+            how = _EpisodeHow(mode, episode_no, log, store, deterministic, driver)
+            self._calls(env, obs, res, how)
         finally:
             if recorder is not None:
                 env.on_atomic_step = None
@@ -620,53 +639,42 @@ class Runner:
             self._report("explore")
         return res
 
-    def _calls(
-        self,
-        env: Any,
-        obs: np.ndarray,
-        res: EpisodeResult,
-        mode: str,
-        episode_no: int,
-        log: bool,
-        store: bool,
-        deterministic: bool,
-        driver: Any = None,
-    ) -> None:
-        """The episode's calls until its budget is spent (or `driver`'s plan is over), into
-        `res`."""
+    def _calls(self, env: Any, obs: np.ndarray, res: EpisodeResult, how: _EpisodeHow) -> None:
+        """The episode's calls until its budget is spent (or `how.driver`'s plan is over),
+        into `res`."""
         c = self.c
-        train = mode == "train"
+        train = how.mode == "train"
         dt_sim = 1.0 / self.spec.task.control_freq
         walk = self.walk
         if walk is not None:
             walk.reset()
         while True:
-            if driver is not None:  # a plan demonstration
-                call = driver.next()
+            if how.driver is not None:  # a plan demonstration
+                call = how.driver.next()
                 if call is None:
                     break
                 a, x = call[0], np.asarray(call[1], dtype=np.float32)
             else:
                 forced = walk.current() if walk is not None else None
-                a, x = self.agent.act(obs, res.calls, deterministic, primitive=forced)
+                a, x = self.agent.act(obs, res.calls, how.deterministic, primitive=forced)
             next_obs, r, done, info = env.step(int(a), x)
             steps = int(info["atomic_steps"])
             res.atomic_steps += steps
             c.sim_steps += steps
             if train:
                 c.atomic_steps += steps
-            if log:
+            if how.log:
                 self.logger.log_call(
-                    episode=episode_no,
+                    episode=how.number,
                     call=res.calls,
-                    mode=mode,
+                    mode=how.mode,
                     info=info,
                     params=[float(v) for v in np.asarray(x).ravel()],
                     reward=float(r),
                     sim_time=c.sim_steps * dt_sim,
                 )
             if info.get("discard"):
-                if store and self.buffer is None:
+                if how.store and self.buffer is None:
                     self.agent.drop_pending()
                 break  # overran the budget: outside the episode, not a transition
             nxt, walked_out = NO_NEXT_ACTION, False
@@ -675,9 +683,9 @@ class Runner:
                 following = walk.current()
                 walked_out = following is None
                 nxt = NO_NEXT_ACTION if walked_out else following
-            if store and self.buffer is None:  # on-policy: the agent's rollout
+            if how.store and self.buffer is None:  # on-policy: the agent's rollout
                 self._on_policy_step(float(r), next_obs, done or walked_out)
-            elif store:
+            elif how.store:
                 # Never terminal: the episode's end is its time limit, so the target
                 # bootstraps through the last call too (see the module docstring); only
                 # a fixed sketch's walk ends in a terminal state.

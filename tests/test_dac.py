@@ -5,16 +5,12 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import signal
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
+from kill9 import kill_after_first_checkpoint
 from test_runner import toy_spec
 from toy_options import TwoGoals
 from typer.testing import CliRunner
@@ -155,24 +151,9 @@ def test_dac_kill_9_then_resume_gives_the_uninterrupted_run(tmp_path: Path) -> N
     assert CliRunner().invoke(app, [*LIFT, "--runs-dir", str(whole)]).exit_code == 0
     runs = tmp_path / "runs"
     folder = runs / "lift" / "dac" / "seed_0"
-    env = {**os.environ, "MUJOCO_GL": "egl", "OMP_NUM_THREADS": "1"}
-    cmd = [sys.executable, "-m", "maple_cli", *LIFT, "--runs-dir", str(runs),
-           "--set", "train.checkpoint_every=1"]  # fmt: skip
-    proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)  # fmt: skip
-    try:
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline:
-            ckpt = rf.load_checkpoint(folder) if (folder / rf.CHECKPOINT).is_file() else None
-            if ckpt is not None and ckpt["counters"]["epoch"] >= 1:
-                break
-            assert proc.poll() is None, "the run ended before it could be killed"
-            time.sleep(0.1)
-        else:
-            raise AssertionError("no checkpoint past epoch 1 within 120 s")
-    finally:
-        os.kill(proc.pid, signal.SIGKILL)
-        proc.wait()
+    kill_after_first_checkpoint(
+        [*LIFT, "--runs-dir", str(runs), "--set", "train.checkpoint_every=1"], folder, 120
+    )
     assert rf.load_checkpoint(folder)["counters"]["epoch"] < 4
     r = CliRunner().invoke(app, [*LIFT, "--runs-dir", str(runs), "--resume",
                                  "--set", "train.checkpoint_every=1"])  # fmt: skip

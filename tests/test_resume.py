@@ -3,13 +3,9 @@
 from __future__ import annotations
 
 import json
-import os
-import signal
-import subprocess
-import sys
-import time
 from pathlib import Path
 
+from kill9 import kill_after_first_checkpoint
 from typer.testing import CliRunner
 
 from maple_cli import run_folder as rf
@@ -27,7 +23,6 @@ ARGS = [
     "--set", "agent.batch_size=32",
     "--set", "agent.hidden_sizes=[64, 64]",
 ]  # fmt: skip
-ENV = {**os.environ, "MUJOCO_GL": "egl", "OMP_NUM_THREADS": "1"}
 
 
 def maple(*extra: str, runs: Path):
@@ -38,23 +33,7 @@ def maple(*extra: str, runs: Path):
 def test_kill_9_then_resume_continues_from_the_checkpoint(tmp_path: Path) -> None:
     runs = tmp_path / "runs"
     folder = runs / "lift" / "maple" / "seed_0"
-    cmd = [sys.executable, "-m", "maple_cli", *ARGS, "--runs-dir", str(runs)]
-    proc = subprocess.Popen(
-        cmd, cwd=ROOT, env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
-    )
-    try:
-        deadline = time.monotonic() + 90
-        while time.monotonic() < deadline:
-            ckpt = rf.load_checkpoint(folder) if (folder / rf.CHECKPOINT).is_file() else None
-            if ckpt is not None and ckpt["counters"]["epoch"] >= 1:
-                break
-            assert proc.poll() is None, "the run ended before it could be killed"
-            time.sleep(0.2)
-        else:
-            raise AssertionError("no checkpoint past epoch 1 within 90 s")
-    finally:
-        os.kill(proc.pid, signal.SIGKILL)
-        proc.wait()
+    kill_after_first_checkpoint([*ARGS, "--runs-dir", str(runs)], folder, timeout_s=90)
 
     killed = rf.load_checkpoint(folder)["counters"]
     info = json.loads((folder / "run.json").read_text())
