@@ -18,7 +18,11 @@ the median over rounds of (robosuite time / lean time) for the same work. Writes
 bench/results/env_speed.{json,md}.
 
     .venv/bin/python bench/env_speed.py [--tasks lift ...] [--rounds 5] [--calls 60]
-        [--plan-seeds 20]
+        [--plan-seeds 20] [--task-code] [--out STEM]
+
+`--task-code` adds a third variant, the lean loop with robosuite's own task code
+(`lean_task_code` off), and a column with the lean task code's own gain
+(maple_cli/envs/lean_task.py); its plan states are compared with robosuite's loop's too.
 """
 
 from __future__ import annotations
@@ -42,6 +46,27 @@ ROOT = Path(__file__).resolve().parents[1]
 TASKS = sorted(p.stem for p in (ROOT / "specs/plans").glob("*.yaml"))
 """Every shipped task with a scripted plan: the eight tasks of the paper."""
 LOOPS = ("robosuite", "fast")
+TASK_CODE = "fast_robosuite_task_code"
+"""--task-code: the lean loop with robosuite's own task code (`lean_task_code` off), to
+show what maple_cli.envs.lean_task adds on its own."""
+
+
+def build(task: str, loop: str):
+    env = build_env(
+        load_spec(
+            ROOT / f"specs/{task}.yaml",
+            overrides=[f"task.control_loop={'fast' if loop == TASK_CODE else loop}"],
+        )
+    )
+    if loop == TASK_CODE:
+        env.env.lean_task_code = False
+    return env
+
+
+def rotated(loops: tuple[str, ...], r: int) -> tuple[str, ...]:
+    """The order of round r: each variant goes first in turn (load falls on all)."""
+    k = r % len(loops)
+    return loops[k:] + loops[:k]
 
 
 class Clock:
@@ -113,22 +138,18 @@ def median_ratio(slow: list[float], fast: list[float]) -> float:
     return statistics.median(s / f for s, f in zip(slow, fast, strict=True))
 
 
-def bench_task(task: str, rounds: int, calls: int, plan_seeds: int) -> dict:
-    envs = {
-        loop: build_env(
-            load_spec(ROOT / f"specs/{task}.yaml", overrides=[f"task.control_loop={loop}"])
-        )
-        for loop in LOOPS
-    }
+def bench_task(
+    task: str, rounds: int, calls: int, plan_seeds: int, loops: tuple[str, ...] = LOOPS
+) -> dict:
+    envs = {loop: build(task, loop) for loop in loops}
     for env in envs.values():  # warm-up: numba compiles on first use, caches fill
         atomic_round(env, 10, 999)
-    cpu = {loop: [] for loop in LOOPS}
-    wall = {loop: [] for loop in LOOPS}
+    cpu = {loop: [] for loop in loops}
+    wall = {loop: [] for loop in loops}
     steps = 0
     states: list = []
     for r in range(rounds):
-        order = LOOPS if r % 2 == 0 else LOOPS[::-1]
-        for loop in order:
+        for loop in rotated(loops, r):
             c, steps = atomic_round(
                 envs[loop], calls, seed=r, states=states if loop == "fast" else None
             )
@@ -136,7 +157,7 @@ def bench_task(task: str, rounds: int, calls: int, plan_seeds: int) -> dict:
             wall[loop].append(c.wall)
     phys_cpu, phys_wall = physics_rate(envs["fast"], states)
     row: dict = {"task": task, "atomic_calls_per_round": steps, "rounds": rounds}
-    for loop in LOOPS:
+    for loop in loops:
         row[f"atomic_{loop}_steps_per_cpu_s"] = steps * rounds / sum(cpu[loop])
         row[f"atomic_{loop}_steps_per_wall_s"] = steps * rounds / sum(wall[loop])
     row["atomic_ratio_cpu"] = median_ratio(cpu["robosuite"], cpu["fast"])
@@ -145,39 +166,45 @@ def bench_task(task: str, rounds: int, calls: int, plan_seeds: int) -> dict:
     row["physics_steps_per_wall_s"] = phys_wall
     row["atomic_fast_share_of_physics"] = row["atomic_fast_steps_per_cpu_s"] / phys_cpu
 
-    plans = {loop: load_plan(ROOT / f"specs/plans/{task}.yaml", envs[loop]) for loop in LOOPS}
-    pcpu = {loop: [] for loop in LOOPS}
-    psteps = {loop: 0 for loop in LOOPS}
-    outcome = {loop: [] for loop in LOOPS}
+    plans = {loop: load_plan(ROOT / f"specs/plans/{task}.yaml", envs[loop]) for loop in loops}
+    pcpu = {loop: [] for loop in loops}
+    psteps = {loop: 0 for loop in loops}
+    outcome = {loop: [] for loop in loops}
     max_dev, differing = 0.0, []
     for seed in range(plan_seeds):
-        order = LOOPS if seed % 2 == 0 else LOOPS[::-1]
         traces = {}
-        for loop in order:
+        for loop in rotated(loops, seed):
             c, out, trace = plan_episode(envs[loop], plans[loop], seed)
             pcpu[loop].append(c.cpu)
             psteps[loop] += out["steps"]
             outcome[loop].append(out)
             traces[loop] = trace
-        a, b = traces["robosuite"], traces["fast"]
-        if a.shape != b.shape:
-            differing.append(seed)
-            continue
-        max_dev = max(max_dev, float(np.max(np.abs(a - b))) if a.size else 0.0)
-        if outcome["robosuite"][-1] != outcome["fast"][-1]:
-            differing.append(seed)
+        a = traces["robosuite"]
+        for other in loops[1:]:
+            b = traces[other]
+            if a.shape != b.shape or outcome["robosuite"][-1] != outcome[other][-1]:
+                differing.append(seed)
+            elif a.size:
+                max_dev = max(max_dev, float(np.max(np.abs(a - b))))
+    if TASK_CODE in loops:
+        row["task_code_ratio_atomic_cpu"] = median_ratio(cpu[TASK_CODE], cpu["fast"])
     if plan_seeds:
-        for loop in LOOPS:
+        for loop in loops:
             row[f"plan_{loop}_steps_per_cpu_s"] = psteps[loop] / sum(pcpu[loop])
             row[f"plan_{loop}_success"] = sum(o["success"] for o in outcome[loop]) / plan_seeds
         row["plan_ratio_cpu"] = median_ratio(
             [t / o["steps"] for t, o in zip(pcpu["robosuite"], outcome["robosuite"], strict=True)],
             [t / o["steps"] for t, o in zip(pcpu["fast"], outcome["fast"], strict=True)],
         )
+        if TASK_CODE in loops:
+            row["task_code_ratio_plan_cpu"] = median_ratio(
+                [t / o["steps"] for t, o in zip(pcpu[TASK_CODE], outcome[TASK_CODE], strict=True)],
+                [t / o["steps"] for t, o in zip(pcpu["fast"], outcome["fast"], strict=True)],
+            )
         row["plan_fast_share_of_physics"] = row["plan_fast_steps_per_cpu_s"] / phys_cpu
         row["plan_seeds"] = plan_seeds
         row["plan_max_qpos_deviation"] = max_dev
-        row["plan_seeds_differing"] = differing
+        row["plan_seeds_differing"] = sorted(set(differing))
     for env in envs.values():
         env.close()
     return row
@@ -190,6 +217,10 @@ def table(rows: dict) -> list[str]:
         "plan) | plan success robosuite / lean (seeds) | largest qpos deviation |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
+    split = any("task_code_ratio_atomic_cpu" in r for r in rows.values())
+    if split:
+        lines[0] += " lean task code's gain (atomic / plan) |"
+        lines[1] += "---|"
     for task in TASKS:
         if task not in rows:
             continue
@@ -215,6 +246,9 @@ def table(rows: dict) -> list[str]:
             f"{r['atomic_fast_steps_per_cpu_s']:.0f} | {r['atomic_ratio_cpu']:.2f}x | {plan} | "
             f"{r['physics_steps_per_cpu_s']:.0f} | {share} | {success} | {dev} |"
         )
+        if split:
+            gain = [r.get(k) for k in ("task_code_ratio_atomic_cpu", "task_code_ratio_plan_cpu")]
+            lines[-1] += " " + " / ".join("-" if g is None else f"{g:.2f}x" for g in gain) + " |"
     return lines
 
 
@@ -225,7 +259,13 @@ def main() -> None:
     ap.add_argument("--calls", type=int, default=60)
     ap.add_argument("--plan-seeds", type=int, default=20)
     ap.add_argument("--out", default="env_speed", help="file stem under bench/results/")
+    ap.add_argument(
+        "--task-code",
+        action="store_true",
+        help="also time the lean loop with robosuite's own task code (lean_task_code off)",
+    )
     args = ap.parse_args()
+    loops = (*LOOPS, TASK_CODE) if args.task_code else LOOPS
     out = ROOT / "bench/results"
     out.mkdir(parents=True, exist_ok=True)
     path = out / f"{args.out}.json"
@@ -233,7 +273,7 @@ def main() -> None:
     rows = saved.get("tasks", {})
     for task in args.tasks:
         load = os.getloadavg()[0]
-        rows[task] = bench_task(task, args.rounds, args.calls, args.plan_seeds)
+        rows[task] = bench_task(task, args.rounds, args.calls, args.plan_seeds, loops)
         rows[task]["load_avg_1min_before"] = load
         print(task, json.dumps(rows[task]), flush=True)
         meta = {
@@ -246,6 +286,7 @@ def main() -> None:
                     f"--rounds {args.rounds}",
                     f"--calls {args.calls}",
                     f"--plan-seeds {args.plan_seeds}",
+                    *(["--task-code"] if args.task_code else []),
                 ]
             ),  # fmt: skip
         }
