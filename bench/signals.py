@@ -5,7 +5,10 @@
 From metrics.jsonl: success, task reward, both temperatures, both entropies against their
 targets, the critic's mean Q. From the episode logs (training calls, grouped by the
 evaluation window they fall in): each primitive's share of the calls, its mean affordance
-score and how often it scored above 0.5, and how many training episodes succeeded.
+score and how often it scored above 0.5, how many training episodes succeeded, and the mean
+reward of the calls with r / (1 - gamma): what Q would be if the policy kept earning that
+reward per call forever (the time-limit bootstrap's view), to hold the critic's Q mean
+against (a Q far above it, with no successes, is the critic overestimating).
 A compact record without episode logs gives the first table only.
 """
 
@@ -17,7 +20,9 @@ import sys
 from collections import defaultdict
 from pathlib import Path
 
+from maple_cli import run_folder as rf
 from maple_cli.logging.readers import read_calls, read_episodes
+from maple_cli.runner import saved_spec
 
 
 def metrics_table(rows: list[dict]) -> list[str]:
@@ -39,7 +44,7 @@ def metrics_table(rows: list[dict]) -> list[str]:
     return out
 
 
-def training_table(run: Path, eval_epochs: list[int]) -> list[str]:
+def training_table(run: Path, eval_epochs: list[int], gamma: float) -> list[str]:
     """Per window of epochs ending at each evaluation: primitive shares and scores."""
     calls = [c for c in read_calls(run, ("train",)) if not c.get("discard")]
     episodes = read_episodes(run, ("train",)).episodes
@@ -62,9 +67,9 @@ def training_table(run: Path, eval_epochs: list[int]) -> list[str]:
     head = (
         "| up to epoch | calls | "
         + " | ".join(f"{n}: share, mean score, >0.5" for n in names)
-        + " | train episodes solved |"
+        + " | train episodes solved | call reward (r / (1 - gamma)) |"
     )
-    out = [head, "|" + "---|" * (len(names) + 3)]
+    out = [head, "|" + "---|" * (len(names) + 4)]
     for w in sorted(by_w):
         cs = by_w[w]
         cells = []
@@ -79,7 +84,12 @@ def training_table(run: Path, eval_epochs: list[int]) -> list[str]:
                 f"{100 * sum(s > 0.5 for s in sc) / len(sc):.0f}%"
             )
         s = succ.get(w, [])
-        out.append(f"| {w} | {len(cs)} | " + " | ".join(cells) + f" | {sum(s)}/{len(s)} |")
+        r = sum(float(c.get("reward", 0.0)) for c in cs) / len(cs)
+        out.append(
+            f"| {w} | {len(cs)} | "
+            + " | ".join(cells)
+            + f" | {sum(s)}/{len(s)} | {r:.2f} ({r / (1 - gamma):.0f}) |"
+        )
     return out
 
 
@@ -96,7 +106,8 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
         text += [f"### {run}", "", *metrics_table(rows), ""]
-        text += [*training_table(run, [int(r["epoch"]) for r in rows]), ""]
+        gamma = float(saved_spec(run / rf.SPEC_YAML).agent.gamma)
+        text += [*training_table(run, [int(r["epoch"]) for r in rows], gamma), ""]
         final = run / "final.json"
         if final.is_file():
             f = json.loads(final.read_text())
