@@ -182,9 +182,9 @@ def bench_task(
         a = traces["robosuite"]
         for other in loops[1:]:
             b = traces[other]
-            if a.shape != b.shape or outcome["robosuite"][-1] != outcome[other][-1]:
+            if outcome["robosuite"][-1] != outcome[other][-1] or a.shape != b.shape:
                 differing.append(seed)
-            elif a.size:
+            if a.shape == b.shape and a.size:
                 max_dev = max(max_dev, float(np.max(np.abs(a - b))))
     if TASK_CODE in loops:
         row["task_code_ratio_atomic_cpu"] = median_ratio(cpu[TASK_CODE], cpu["fast"])

@@ -6,8 +6,8 @@ From metrics.jsonl: success, task reward, both temperatures, both entropies agai
 targets, the critic's mean Q. From the episode logs (training calls, grouped by the
 evaluation window they fall in): each primitive's share of the calls, its mean affordance
 score and how often it scored above 0.5, how many training episodes succeeded, and the mean
-reward of the calls with r / (1 - gamma): what Q would be if the policy kept earning that
-reward per call forever (the time-limit bootstrap's view), to hold the critic's Q mean
+reward of the calls with reward_scale * r / (1 - gamma): what Q would be if the policy kept
+earning that reward per call forever (the time-limit bootstrap's view), to hold the critic's Q mean
 against (a Q far above it, with no successes, is the critic overestimating).
 A compact record without episode logs gives the first table only.
 """
@@ -44,7 +44,7 @@ def metrics_table(rows: list[dict]) -> list[str]:
     return out
 
 
-def training_table(run: Path, eval_epochs: list[int], gamma: float) -> list[str]:
+def training_table(run: Path, eval_epochs: list[int], gamma: float, scale: float) -> list[str]:
     """Per window of epochs ending at each evaluation: primitive shares and scores."""
     calls = [c for c in read_calls(run, ("train",)) if not c.get("discard")]
     episodes = read_episodes(run, ("train",)).episodes
@@ -85,10 +85,11 @@ def training_table(run: Path, eval_epochs: list[int], gamma: float) -> list[str]
             )
         s = succ.get(w, [])
         r = sum(float(c.get("reward", 0.0)) for c in cs) / len(cs)
+        value = f"{scale * r / (1 - gamma):.0f}" if gamma < 1 else "-"
         out.append(
             f"| {w} | {len(cs)} | "
             + " | ".join(cells)
-            + f" | {sum(s)}/{len(s)} | {r:.2f} ({r / (1 - gamma):.0f}) |"
+            + f" | {sum(s)}/{len(s)} | {r:.2f} ({value}) |"
         )
     return out
 
@@ -106,8 +107,9 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
         text += [f"### {run}", "", *metrics_table(rows), ""]
-        gamma = float(saved_spec(run / rf.SPEC_YAML).agent.gamma)
-        text += [*training_table(run, [int(r["epoch"]) for r in rows], gamma), ""]
+        agent = saved_spec(run / rf.SPEC_YAML).agent
+        epochs = [int(r["epoch"]) for r in rows]
+        text += [*training_table(run, epochs, agent.gamma, agent.reward_scale), ""]
         final = run / "final.json"
         if final.is_file():
             f = json.loads(final.read_text())

@@ -22,6 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="module")
 def wipe():
     env = build_env(load_spec(ROOT / "specs/wipe.yaml"))
+    assert env.env.lean_task_code  # else both sides below would be robosuite's code
     yield env
     env.close()
 
@@ -41,15 +42,15 @@ def test_check_contact_agrees_with_robosuites_at_every_step(task) -> None:
         (t.robots[0].robot_model, None),
         (grip, None),
         (objects[0], None),
-        (["no_such_geom", *objects[:2]], grip.important_geoms["left_fingerpad"]),
+        (["no_such_geom", *objects], grip.important_geoms["left_fingerpad"]),  # flipped
     ]
-    seen = set()
+    seen: list[set] = [set() for _ in queries]
 
     def check() -> None:
-        for g1, g2 in queries:
+        for (g1, g2), answers in zip(queries, seen, strict=True):
             theirs = sim_utils.check_contact(t.sim, g1, g2)
             assert t.check_contact(g1, g2) == theirs
-            seen.add(theirs)
+            answers.add(theirs)
 
     assert t.lean_task_code
     env.on_atomic_step = check
@@ -58,7 +59,9 @@ def test_check_contact_agrees_with_robosuites_at_every_step(task) -> None:
     finally:
         env.on_atomic_step = None
         env.close()
-    assert seen == {True, False}
+    # every two-group query (fingerpads, and the flipped order of the last) met both answers
+    for i in (0, 1, 5):
+        assert seen[i] == {True, False}, (task, i)
 
 
 def corners(task) -> list[str]:

@@ -5,7 +5,7 @@ robosuite's task code in Python: rewards that look up geom names contact by cont
 mixin here gives a task the same answers from integer ids. It is off by default
 (`lean_task_code`); PrimitiveEnv switches it on together with the lean loop, so
 `task.control_loop: robosuite` runs robosuite's own code throughout, and the equivalence
-tests (tests/test_lean_loop.py) compare the two.
+tests (tests/test_lean_task.py, tests/test_lean_loop.py) compare the two.
 """
 
 from __future__ import annotations
@@ -52,7 +52,10 @@ class LeanTaskCode:
         data = self.sim.data
         if data.ncon == 0:
             return False
-        a, b = self._lean_ids(geoms_1), self._lean_ids(geoms_2)
+        try:
+            a, b = self._lean_ids(geoms_1), self._lean_ids(geoms_2)
+        except TypeError:  # an argument robosuite takes but no cache key fits (a set, ...)
+            return super().check_contact(geoms_1, geoms_2)
         for g1, g2 in data._data.contact.geom.tolist():
             if b is None:
                 if g1 in a or g2 in a:
