@@ -430,3 +430,35 @@ def test_skill_maps_from_final_call_steps(tmp_path: Path) -> None:
     md = (out / "report.md").read_text()
     assert "## Skill maps" in md and "(skills_Lift_maple.png)" in md
     assert "Skill maps: " in r.output
+
+
+def test_signals_tables_from_a_real_run(tmp_path: Path) -> None:
+    """bench/signals.py on a real (short) Lift run: one metrics row per evaluation, and the
+    call-reward column is the mean logged reward of the window's training calls, scaled to
+    reward_scale * r / (1 - gamma) with the run's own settings."""
+    from maple_cli.cli import app
+    from maple_cli.logging.readers import read_calls
+
+    sys.path.insert(0, str(ROOT / "bench"))
+    try:
+        import signals
+    finally:
+        sys.path.pop(0)
+    short = ["task.horizon=60", "train.warmup_steps=60", "train.expl_steps_per_epoch=60",
+             "train.train_steps_per_epoch=5", "agent.batch_size=32", "agent.gamma=0.9",
+             "agent.hidden_sizes=[64, 64]", "agent.reward_scale=2.0"]  # fmt: skip
+    args = ["run", "specs/lift.yaml", "--budget", "smoke", "--no-progress",
+            "--runs-dir", str(tmp_path)]  # fmt: skip
+    for o in short:
+        args += ["--set", o]
+    r = CliRunner().invoke(app, args)
+    assert r.exit_code == 0, r.output
+    run = tmp_path / "lift" / "maple" / "seed_0"
+    out = tmp_path / "signals.md"
+    assert signals.main([str(run), "--out", str(out)]) == 0
+    rows = [line for line in out.read_text().splitlines() if line.startswith("| 1 |")]
+    assert len(rows) == 2  # the evaluation row and the training window ending at epoch 1
+    calls = [c for c in read_calls(run, ("train",)) if not c.get("discard")]
+    mean = sum(float(c["reward"]) for c in calls) / len(calls)
+    assert rows[1].endswith(f"| {mean:.2f} ({2.0 * mean / (1 - 0.9):.0f}) |")
+    assert signals.main([str(tmp_path / "nowhere")]) == 2
