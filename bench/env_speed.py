@@ -192,15 +192,14 @@ def bench_task(
         for loop in loops:
             row[f"plan_{loop}_steps_per_cpu_s"] = psteps[loop] / sum(pcpu[loop])
             row[f"plan_{loop}_success"] = sum(o["success"] for o in outcome[loop]) / plan_seeds
-        row["plan_ratio_cpu"] = median_ratio(
-            [t / o["steps"] for t, o in zip(pcpu["robosuite"], outcome["robosuite"], strict=True)],
-            [t / o["steps"] for t, o in zip(pcpu["fast"], outcome["fast"], strict=True)],
-        )
+
+        def per_step(loop: str) -> list[float]:
+            """CPU seconds per atomic step of each plan episode."""
+            return [t / o["steps"] for t, o in zip(pcpu[loop], outcome[loop], strict=True)]
+
+        row["plan_ratio_cpu"] = median_ratio(per_step("robosuite"), per_step("fast"))
         if TASK_CODE in loops:
-            row["task_code_ratio_plan_cpu"] = median_ratio(
-                [t / o["steps"] for t, o in zip(pcpu[TASK_CODE], outcome[TASK_CODE], strict=True)],
-                [t / o["steps"] for t, o in zip(pcpu["fast"], outcome["fast"], strict=True)],
-            )
+            row["task_code_ratio_plan_cpu"] = median_ratio(per_step(TASK_CODE), per_step("fast"))
         row["plan_fast_share_of_physics"] = row["plan_fast_steps_per_cpu_s"] / phys_cpu
         row["plan_seeds"] = plan_seeds
         row["plan_max_qpos_deviation"] = max_dev

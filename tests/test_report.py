@@ -436,6 +436,8 @@ def test_signals_tables_from_a_real_run(tmp_path: Path) -> None:
     """bench/signals.py on a real (short) Lift run: one metrics row per evaluation, and the
     call-reward column is the mean logged reward of the window's training calls, scaled to
     reward_scale * r / (1 - gamma) with the run's own settings."""
+    from test_runner import SHORT
+
     from maple_cli.cli import app
     from maple_cli.logging.readers import read_calls
 
@@ -444,9 +446,7 @@ def test_signals_tables_from_a_real_run(tmp_path: Path) -> None:
         import signals
     finally:
         sys.path.pop(0)
-    short = ["task.horizon=60", "train.warmup_steps=60", "train.expl_steps_per_epoch=60",
-             "train.train_steps_per_epoch=5", "agent.batch_size=32", "agent.gamma=0.9",
-             "agent.hidden_sizes=[64, 64]", "agent.reward_scale=2.0"]  # fmt: skip
+    short = [*SHORT, "agent.gamma=0.9", "agent.reward_scale=2.0"]
     args = ["run", "specs/lift.yaml", "--budget", "smoke", "--no-progress",
             "--runs-dir", str(tmp_path)]  # fmt: skip
     for o in short:

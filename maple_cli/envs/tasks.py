@@ -329,27 +329,29 @@ class MapleWipe(MapleTask, Wipe):
         wipe_centroid = np.zeros(3)
         max_radius = 0
         if len(self.wiped_markers) < self.num_markers:
-            wiped = set(self.wiped_markers)
-            keep = [i for i, m in enumerate(self._maple_markers) if m not in wiped]
-            pos = self.sim.data.body_xpos[self._maple_marker_ids[keep]]
-            if keep:
+            pos = self._unwiped_positions()
+            if len(pos):
                 # a row-wise reduction over axis 0 adds the rows in order, as robosuite's loop
-                wipe_centroid = np.add.reduce(pos, axis=0) / max(1, len(keep))
+                wipe_centroid = np.add.reduce(pos, axis=0) / len(pos)
             arms = self.robots[0].arms
             to_centroid = [wipe_centroid - self._get_eef_xpos(arm) for arm in arms]
             mean_pos_to_things_to_wipe = to_centroid[
                 np.argmin([np.linalg.norm(x) for x in to_centroid])
             ]
-            if keep:
+            if len(pos):
                 max_radius = np.max(np.linalg.norm(pos - wipe_centroid, axis=1))
         return max_radius, wipe_centroid, mean_pos_to_things_to_wipe
 
-    def maple_points(self) -> dict[str, np.ndarray]:
+    def _unwiped_positions(self) -> np.ndarray:
+        """World positions of the markers not yet wiped, in the arena's order (k x 3)."""
         wiped = set(self.wiped_markers)
         keep = [i for i, m in enumerate(self._maple_markers) if m not in wiped]
-        if not keep:
+        return self.sim.data.body_xpos[self._maple_marker_ids[keep]]
+
+    def maple_points(self) -> dict[str, np.ndarray]:
+        pos = self._unwiped_positions()
+        if not len(pos):
             return {}
-        pos = self.sim.data.body_xpos[self._maple_marker_ids[keep]]
         eef = self.sim.data.site_xpos[self.robots[0].eef_site_id["right"]]
         nearest = pos[int(np.argmin(np.sum((pos[:, :2] - eef[:2]) ** 2, axis=1)))]
         return {"unwiped_centroid": pos.mean(axis=0), "unwiped_nearest": np.array(nearest)}
