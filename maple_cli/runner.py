@@ -99,6 +99,9 @@ class EpisodeResult:
     sketch: list[str] = field(default_factory=list)
     call_steps: list[int] = field(default_factory=list)
     """Atomic steps of each call of the sketch (the skill maps' segment widths)."""
+    solved_calls: int | None = None
+    """Calls up to and including the first during which the task was solved (None: never):
+    the sketch's solving prefix (episodes run on after a success, reference section 1)."""
 
 
 @dataclass(frozen=True)
@@ -695,7 +698,9 @@ class Runner:
                 c.transitions += 1
             res.task_reward += float(info["task_reward_sum"])
             res.ret += float(r)
-            res.success = res.success or bool(info["task_success_any"])
+            if info["task_success_any"] and res.solved_calls is None:
+                res.solved_calls = res.calls + 1
+            res.success = res.solved_calls is not None
             res.sketch.append(str(info["primitive"]))
             res.call_steps.append(int(info["atomic_steps"]))
             res.calls += 1
@@ -778,6 +783,7 @@ class Runner:
                     "sketches": [r.sketch for r in results],
                     "call_steps": [r.call_steps for r in results],
                     "successes": [r.success for r in results],
+                    "solved_calls": [r.solved_calls for r in results],
                     "epoch": epoch,
                     "wall_s": row["wall_s"],
                     **({"video_s": row["video_s"]} if video_s else {}),

@@ -387,7 +387,8 @@ def test_sketch_command(tmp_path: Path) -> None:
     doc = json.loads(r.stdout)
     # the push episode failed, so it is not a candidate: index 1 of the solved three
     assert doc["sketch"] == ["grasp", "reach"] and doc["solved"] == 3
-    assert doc["total_distance"] == 1 and doc["source"] == "final.json"
+    # a record without solved_calls (or logs) keeps whole sketches and says so
+    assert doc["total_distance"] == 1 and doc["source"] == "final.json (whole episodes)"
     none = make_run(root, "can", "PickPlaceCan", "maple", 1, success=0.0, curve=[1.0],
                     sketches=[["push"]], successes=[False])  # fmt: skip
     for args, message in [
@@ -397,6 +398,50 @@ def test_sketch_command(tmp_path: Path) -> None:
     ]:
         r = CliRunner().invoke(app, ["sketch", *args])
         assert r.exit_code == 2 and message in r.output, r.output
+
+
+def test_sketch_is_cut_after_the_solving_call(tmp_path: Path) -> None:
+    """`maple sketch` takes each solved sketch up to the call that first solved the task
+    (final.json's solved_calls, else the logged calls' task_success_any); f_comp keeps the
+    whole episodes."""
+    from maple_cli.cli import app
+
+    root = tmp_path / "runs"
+    sk = [["grasp", "reach", "release", "release", "release"], ["grasp", "reach", "push"],
+          ["atomic", "grasp", "reach", "release", "atomic"]]  # fmt: skip
+    run = make_run(root, "can", "PickPlaceCan", "maple", 0, success=1.0, curve=[1.0],
+                   sketches=sk, successes=[True] * 3)  # fmt: skip
+    final = json.loads((run / "final.json").read_text())
+    final["solved_calls"] = [3, 2, 4]
+    (run / "final.json").write_text(json.dumps(final))
+    r = CliRunner().invoke(app, ["sketch", str(run), "--json"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    # cut: [grasp reach release], [grasp reach], [atomic grasp reach release]; distances
+    # 1+2=3, 1+3=4, 2+3=5 (uncut, the second would be the medoid)
+    assert doc["sketch"] == ["grasp", "reach", "release"] and doc["source"] == "final.json"
+    loaded, _ = load_runs(root)
+    assert loaded[0].solved_eval_sketches() == (sk, "final.json")
+
+    # the same episodes, known only from the logs
+    del final["sketches"], final["successes"], final["solved_calls"]
+    (run / "final.json").write_text(json.dumps(final))
+    log = EpisodeLogger(run / "episodes")
+    log.open_segment(4)
+    t = 0.0
+    for ep, (names, cut) in enumerate(zip(sk, [3, 2, 4], strict=True)):
+        for call, name in enumerate(names):
+            t += 1.0
+            info = {"primitive": name, "atomic_steps": 1, "task_success_any": call + 1 >= cut}
+            log.log_call(episode=ep, call=call, mode="eval", info=info, params=[], reward=0.0,
+                         sim_time=t)  # fmt: skip
+        log.log_episode(episode=ep, mode="eval", summary={"success": True, "epoch": 4},
+                        sim_time=t)  # fmt: skip
+    log.close()
+    r = CliRunner().invoke(app, ["sketch", str(run), "--json"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    assert doc["sketch"] == ["grasp", "reach", "release"] and doc["source"] == "mcap epoch 4"
 
 
 def test_skill_maps_from_final_call_steps(tmp_path: Path) -> None:

@@ -254,6 +254,11 @@ def test_runner_learns_the_toy_task(tmp_path: Path) -> None:
     # the untrained policy scores about 0.3 (and 0 after the first epochs of `miss`)
     assert rows[-1]["return_mean"] > 1.7
     assert sum(s == ["hit", "hit"] for s in final["sketches"]) >= 18
+    # the solving prefix: up to the first call that solved the task (only a hit can)
+    for sketch, ok, n in zip(final["sketches"], final["successes"], final["solved_calls"],
+                             strict=True):  # fmt: skip
+        assert (n is not None) == ok
+        assert n is None or (1 <= n <= len(sketch) and sketch[n - 1] == "hit")
 
 
 # ------------------------------------------------------------------ real robosuite Lift

@@ -220,8 +220,9 @@ def sketch(
     ),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
 ) -> None:
-    """The run's task sketch: of its final evaluation's solved episodes, the sketch with the
-    lowest total edit distance to the others (the paper's sketch for transfer)."""
+    """The run's task sketch: of its final evaluation's solved episodes, each cut after the
+    call that solved the task, the sketch with the lowest total edit distance to the others
+    (the paper's sketch for transfer)."""
     from maple_cli.report.compositionality import show
 
     doc = run_sketch(run)
@@ -249,7 +250,7 @@ def run_sketch(run: Path) -> dict:
     mine = [r for r in runs if r.path.resolve() == run.resolve()]
     if not mine:
         fail([f"{run}: not a readable run folder; see `maple report {run}` for why"])
-    solved, source = mine[0].solved_eval_sketches()
+    solved, source = mine[0].solved_eval_sketches(upto_success=True)
     if not solved:
         fail([f"{run}: no solved episode in its final evaluation ({source}); a sketch needs "
               "at least one success: train longer or pick another run"])  # fmt: skip

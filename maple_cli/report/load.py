@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from maple_cli import run_folder as rf
-from maple_cli.logging.readers import is_closed, read_episodes, segment_paths
+from maple_cli.logging.readers import is_closed, read_calls, read_episodes, segment_paths
 from maple_cli.logging.salvage import salvage
 
 
@@ -51,23 +51,50 @@ class Run:
     def label(self) -> str:
         return rf.run_key(self.name, self.baseline, self.seed)
 
-    def solved_eval_sketches(self) -> tuple[list[list[str]], str]:
+    def solved_eval_sketches(self, upto_success: bool = False) -> tuple[list[list[str]], str]:
         """Sketches of the solved episodes of the final evaluation, and where they came
-        from: final.json, else the last evaluation's episodes in the MCAP logs."""
+        from: final.json, else the last evaluation's episodes in the MCAP logs.
+
+        `upto_success`: each sketch cut after the call that first solved the task (an
+        episode runs on to its time limit after a success), from final.json's
+        `solved_calls`, else from the logged calls; a record with neither keeps whole
+        sketches and says so in the source."""
         f = self.final or {}
         sketches, successes = f.get("sketches"), f.get("successes")
-        if isinstance(sketches, list) and isinstance(successes, list):
-            solved = [s for s, ok in zip(sketches, successes, strict=False) if ok is True]
-            return [[str(x) for x in s] for s in solved if isinstance(s, list)], "final.json"
+        recorded = isinstance(sketches, list) and isinstance(successes, list)
+        cuts = (
+            f.get("solved_calls") if upto_success else [None] * (len(sketches) if recorded else 0)
+        )
+        if recorded and isinstance(cuts, list):
+            solved = [
+                [str(x) for x in (s[:n] if isinstance(n, int) and n > 0 else s)]
+                for s, ok, n in zip(sketches, successes, cuts, strict=False)
+                if ok is True and isinstance(s, list)
+            ]
+            return solved, "final.json"
         eps = [e for e in read_episodes(self.path, modes=("eval",)).episodes if "epoch" in e]
-        if not eps:
-            return [], "none"
         eps = [e for e in eps if isinstance(e["epoch"], int) and isinstance(e.get("sketch"), list)]
         if not eps:
+            if recorded:  # no logs kept: whole sketches, said so
+                return self.solved_eval_sketches()[0], "final.json (whole episodes)"
             return [], "none"
         last = max(e["epoch"] for e in eps)
-        solved = [e["sketch"] for e in eps if e["epoch"] == last and e.get("success") is True]
+        final = [e for e in eps if e["epoch"] == last and e.get("success") is True]
+        cut = _solved_calls(self.path, last) if upto_success else {}
+        solved = [e["sketch"][: cut.get(e.get("episode"), len(e["sketch"]))] for e in final]
         return solved, f"mcap epoch {last}"
+
+
+def _solved_calls(run: Path, epoch: int) -> dict[int, int]:
+    """Per evaluation episode of `epoch`: the calls up to and including the first that
+    solved the task (its logged `task_success_any`)."""
+    out: dict[int, int] = {}
+    for c in read_calls(run, modes=("eval",)):
+        ep, call = c.get("episode"), c.get("call")
+        solved = c.get("epoch") == epoch and c.get("task_success_any") is True
+        if solved and isinstance(ep, int) and isinstance(call, int):
+            out[ep] = min(out.get(ep, call + 1), call + 1)
+    return out
 
 
 def _rate(final: dict | None) -> float | None:
