@@ -116,6 +116,36 @@ def test_missing_spec_exits_2(tmp_path: Path) -> None:
     assert res.returncode == 2 and "no such spec file" in res.stderr, res.stderr
 
 
+def test_demos_sweep_labels_its_runs_and_checks_plans(tmp_path: Path) -> None:
+    """--demos: each run starts with its task's plan (specs/plans/<spec>.yaml) and is
+    labelled <baseline>_demos; a baseline whose library cannot run the plan, or a spec
+    without a plan, is refused before anything starts."""
+    runs = tmp_path / "runs"
+    res = sweep(LIFT, "--baselines", "maple", "--demos", "--runs-dir", str(runs), *TINY,
+                "--set", "train.demos.episodes=2")  # fmt: skip
+    assert res.returncode == 0, res.stderr[-3000:]
+    (e,) = manifest(runs).values()
+    assert e["key"] == "lift/maple_demos/seed_0" and e["state"] == "done"
+    assert e["demos"] == str(ROOT / "specs/plans/lift.yaml")
+    assert json.loads((runs / "sweep.json").read_text())["demos"] is True
+    folder = runs / "lift/maple_demos/seed_0"
+    assert run_json(runs, e["key"])["baseline"] == "maple_demos"
+    spec = (folder / "spec.yaml").read_text()
+    assert "specs/plans/lift.yaml" in spec and "episodes: 2" in spec
+
+    res = sweep(LIFT, "--baselines", "maple,atomic", "--demos", "--dry-run",
+                "--runs-dir", str(tmp_path / "r2"))  # fmt: skip
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert "--demos with baseline 'atomic'" in res.stderr and "leave 'atomic' out" in res.stderr
+    bare = tmp_path / "specs"
+    bare.mkdir()
+    (bare / "lift.yaml").write_text(f"extends: {ROOT / 'specs/lift.yaml'}\n")
+    res = sweep(str(bare / "lift.yaml"), "--demos", "--runs-dir", str(tmp_path / "r3"))
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert f"--demos needs its scripted plan at {bare / 'plans/lift.yaml'}" in res.stderr
+    assert not (tmp_path / "r3").exists()
+
+
 def test_local_sweep_then_skips_finished_then_resumes_killed(tmp_path: Path) -> None:
     runs = tmp_path / "runs"
     t0 = time.time()

@@ -45,6 +45,12 @@ def sweep(
     resume: bool = typer.Option(
         False, "--resume", help="Continue killed or failed runs from their checkpoints."
     ),
+    demos: bool = typer.Option(
+        False,
+        "--demos",
+        help="Beyond the paper: each run starts its warm-up with its task's scripted plan "
+        "(specs/plans/<spec>.yaml; as maple run --demos); baselines become <baseline>_demos.",
+    ),
     dry_run: bool = typer.Option(False, "--dry-run", help="List the grid; run nothing."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document on stdout."),
 ) -> None:
@@ -67,7 +73,7 @@ def sweep(
             first.setdefault(p.resolve(), p)
         paths = list(first.values())
         _check_files(paths)
-        grid = expand(paths, baselines, seeds, budget, sets)
+        grid = expand(paths, baselines, seeds, budget, sets, demos)
     except (GridError, SpecError) as exc:
         fail(exc.errors)
     too_big = sorted({i.seed for i in grid.items if i.seed > common.MAX_SEED})

@@ -22,6 +22,7 @@ and column that set it. YAML is read by `maple_cli.spec.reader` (bounded: see it
 from __future__ import annotations
 
 import copy
+import json
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -276,6 +277,25 @@ def _absolute_demo_plan(located: Located) -> None:
     if isinstance(plan, str) and plan and "\0" not in plan and not Path(plan).is_absolute():
         base = Path(mark.file).parent if mark and Path(mark.file).exists() else Path.cwd()
         demos["plan"] = str((base / plan).resolve())
+
+
+DEMO_EPISODES = 20
+"""Plan episodes of `--demos` unless `--demo-episodes` says otherwise."""
+
+
+def demo_overrides(plan: Path, episodes: int = DEMO_EPISODES) -> list[str]:
+    """The overrides of a run with plan demonstrations (beyond the paper); the run's
+    baseline must also become `<baseline>_demos` (`maple run --demos`, `maple sweep
+    --demos`)."""
+    return [
+        f"train.demos.plan={json.dumps(str(plan.resolve()))}",
+        f"train.demos.episodes={episodes}",
+    ]
+
+
+def task_plan(spec_path: Path) -> Path:
+    """Where a task spec's scripted plan lives: plans/<spec's stem>.yaml beside it."""
+    return spec_path.parent / "plans" / f"{spec_path.stem}.yaml"
 
 
 def load_spec(

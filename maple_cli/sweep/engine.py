@@ -124,6 +124,7 @@ def describe(grid: Grid, steps: list[Step], opts: Options) -> dict[str, Any]:
         "seeds": grid.seeds,
         "budget": grid.budget,
         "overrides": grid.overrides,
+        "demos": grid.demos,
         "total": len(runs),
         "to_launch": sum(s.action in ("run", "resume") for s in steps),
         "grid": runs,

@@ -13,7 +13,8 @@ from typing import Any
 
 from maple_cli.run_folder import run_key
 from maple_cli.spec import SpecError
-from maple_cli.spec.loader import find_sidecar, load_spec, read_sidecar
+from maple_cli.spec.loader import demo_overrides, find_sidecar, load_spec, read_sidecar, task_plan
+from maple_cli.spec.reader import read_yaml
 
 NOT_TASKS = {"defaults.yaml", "baselines.yaml", "budgets.yaml"}
 """Files of specs/ that are not task specs (shared defaults and override tables)."""
@@ -39,10 +40,18 @@ class RunItem:
     baseline: str
     seed: int
     device: str = "auto"
+    demos: str | None = None
+    """`--demos`: the task's scripted plan (absolute), whose episodes start the warm-up."""
+
+    @property
+    def label(self) -> str:
+        """The run's baseline as its folder and report name it: `<baseline>_demos` with
+        demonstrations (beyond the paper, never in the baseline's row)."""
+        return f"{self.baseline}_demos" if self.demos else self.baseline
 
     @property
     def key(self) -> str:
-        return run_key(self.name, self.baseline, self.seed)
+        return run_key(self.name, self.label, self.seed)
 
     @property
     def run_dir(self) -> str:
@@ -56,9 +65,10 @@ class RunItem:
             "spec": self.spec,
             "name": self.name,
             "task": self.task,
-            "baseline": self.baseline,
+            "baseline": self.label,
             "seed": self.seed,
             "run_dir": self.run_dir,
+            **({"demos": self.demos} if self.demos else {}),
         }
 
 
@@ -72,6 +82,7 @@ class Grid:
     seeds: list[int]
     budget: str | None
     overrides: list[str] = field(default_factory=list)
+    demos: bool = False
 
 
 MAX_SEEDS = 10_000
@@ -147,29 +158,69 @@ def parse_baselines(text: str, spec_paths: list[Path]) -> list[str]:
     return list(dict.fromkeys(names))
 
 
+def _plan_primitives(plan: Path) -> set[str]:
+    """The primitives a plan's steps name (read without an env: the sweep checks each
+    baseline's library before anything starts; `maple_cli.plans` checks the rest)."""
+    try:
+        steps = read_yaml(plan).data.get("steps")
+    except SpecError:
+        return set()  # the run reports the plan's own errors, located
+    if not isinstance(steps, list):
+        return set()
+    return {
+        s["primitive"] for s in steps if isinstance(s, dict) and isinstance(s.get("primitive"), str)
+    }
+
+
 def expand(
     spec_paths: list[Path],
     baselines_text: str = "all",
     seeds_text: str = "0",
     budget: str | None = None,
     overrides: list[str] | None = None,
+    demos: bool = False,
 ) -> Grid:
-    """Validate every (spec, baseline) and list the grid, spec-major, then baseline, seed."""
+    """Validate every (spec, baseline) and list the grid, spec-major, then baseline, seed.
+
+    `demos`: every run starts its warm-up with its task's scripted plan (`task_plan`),
+    labelled `<baseline>_demos`."""
     overrides = list(overrides or [])
     missing = [p for p in spec_paths if not p.is_file()]
     if missing:
         raise GridError([f"{p}: no such spec file; check the path" for p in missing])
+    plans = {p: task_plan(p) for p in spec_paths} if demos else {}
+    no_plan = [p for p, plan in plans.items() if not plan.is_file()]
+    if no_plan:
+        raise GridError(
+            [
+                f"{p}: --demos needs its scripted plan at {plans[p]}; write one "
+                "(docs/primitives_and_tasks.md) or leave this spec out"
+                for p in no_plan
+            ]
+        )
     seeds = parse_seeds(seeds_text)
     baselines = parse_baselines(baselines_text, spec_paths)
     items: list[RunItem] = []
     errors: list[str] = []
     seen: dict[str, str] = {}
     for path in spec_paths:
+        plan = plans.get(path)
         for baseline in baselines:
+            extra = [*demo_overrides(plan), f"baseline={baseline}_demos"] if plan else []
             try:
-                spec = load_spec(path, baseline=baseline, budget=budget, overrides=overrides)
+                spec = load_spec(
+                    path, baseline=baseline, budget=budget, overrides=overrides + extra
+                )
             except SpecError as exc:
                 errors.extend(e for e in exc.errors if e not in errors)
+                continue
+            lacking = sorted(_plan_primitives(plan) - set(spec.library.names)) if plan else []
+            if lacking:
+                errors.append(
+                    f"{path}: --demos with baseline '{baseline}': its plan {plan} calls "
+                    f"{', '.join(lacking)}, not in that baseline's library "
+                    f"({', '.join(spec.library.names)}); leave '{baseline}' out of --baselines"
+                )
                 continue
             other = seen.setdefault(spec.name, str(path))
             if other != str(path):
@@ -179,9 +230,17 @@ def expand(
                 )
                 break
             items.extend(
-                RunItem(str(path.resolve()), spec.name, spec.task.env, baseline, s, spec.device)
+                RunItem(
+                    str(path.resolve()),
+                    spec.name,
+                    spec.task.env,
+                    baseline,
+                    s,
+                    spec.device,
+                    str(plan.resolve()) if plan else None,
+                )  # fmt: skip
                 for s in seeds
             )
     if errors:
         raise GridError(errors)
-    return Grid(items, [str(p) for p in spec_paths], baselines, seeds, budget, overrides)
+    return Grid(items, [str(p) for p in spec_paths], baselines, seeds, budget, overrides, demos)

@@ -54,6 +54,8 @@ def make_job(
         argv += ["--budget", budget]
     for kv in overrides:
         argv += ["--set", kv]
+    if item.demos:
+        argv += ["--demos", item.demos]
     if resume:
         argv.append("--resume")
     return Job(item.key, argv, str(runs_dir.resolve() / item.run_dir), str(log.resolve()), threads)

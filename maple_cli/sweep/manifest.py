@@ -58,6 +58,7 @@ class Manifest:
             "seeds": grid.seeds,
             "budget": grid.budget,
             "overrides": grid.overrides,
+            "demos": grid.demos,
             "summary": {},
             "grid": list(entries.values()),
         }
