@@ -13,13 +13,18 @@ from hypothesis import strategies as st
 from test_report import make_run
 from typer.testing import CliRunner
 
-from maple_cli.agents.sketch import SketchWalk, walk_steps
+from maple_cli.agents.sketch import SketchWalk
 from maple_cli.cli import app
 from maple_cli.spec import SpecError
 from maple_cli.spec.schema import SketchSpec
 
 NAMES = ["atomic", "grasp", "reach", "push", "release"]
 BREAD = "specs/transfer/pick_place_bread.yaml"
+
+
+def runs(names: list[str]) -> list[str]:
+    """`names` with each run of equal consecutive names as one."""
+    return [n for i, n in enumerate(names) if i == 0 or names[i - 1] != n]
 
 
 def calls(walk: SketchWalk, scores: list[float]) -> list[str]:
@@ -42,10 +47,13 @@ def test_walk_repeats_until_the_affordance_is_high_then_atomic_calls() -> None:
     assert calls(walk, []) == ["grasp", "reach", "release", "atomic", "atomic"]  # reset works
 
 
-def test_consecutive_repeats_are_one_step_of_the_walk() -> None:
-    assert walk_steps(["grasp", "grasp", "reach", "grasp", "atomic", "atomic"]) == [
-        "grasp", "reach", "grasp", "atomic",
-    ]  # fmt: skip
+def test_each_entry_is_a_step_of_the_walk() -> None:
+    """Repeats included: a source's reach x3 walks three reaches, each called until its
+    affordance is high (so at least once), not one."""
+    walk = SketchWalk(SketchSpec(primitives=["grasp", "reach", "reach", "release"],
+                                 atomic_calls=1), NAMES)  # fmt: skip
+    got = calls(walk, [0.95, 1.0, 1.0, 1.0, 1.0])
+    assert got == ["grasp", "reach", "reach", "release", "atomic"]
 
 
 @settings(max_examples=200, deadline=None)
@@ -58,10 +66,11 @@ def test_consecutive_repeats_are_one_step_of_the_walk() -> None:
 def test_walk_follows_the_sketch_in_order(sketch, repeats, atomic, scores) -> None:
     spec = SketchSpec(primitives=sketch, repeats=repeats, atomic_calls=atomic)
     got = calls(SketchWalk(spec, NAMES), scores)
-    steps = walk_steps(sketch)
+    steps = list(sketch)
     assert len(steps) + atomic <= len(got) <= len(steps) * repeats + atomic
     assert got[len(got) - atomic :] == ["atomic"] * atomic
-    assert walk_steps(got[: len(got) - atomic]) == walk_steps(steps)
+    # each step called 1..repeats times, in order: runs of equal names are the sketch's
+    assert runs(got[: len(got) - atomic]) == runs(steps)
 
 
 @pytest.mark.parametrize(
@@ -93,9 +102,9 @@ def test_bread_with_the_cans_sketch_walks_it(tmp_path: Path) -> None:
     assert spec["baseline"] == "maple_sketch"
     assert spec["agent"]["sketch"]["primitives"] == ["grasp", "grasp", "reach", "release"]
     for episode in json.loads((run / "final.json").read_text())["sketches"]:
-        steps = walk_steps(episode)
+        steps = runs(episode)
         assert steps[: len(steps) - 1] == ["grasp", "reach", "release"][: len(steps) - 1]
-        assert len(episode) <= 3 * 5 + 10
+        assert len(episode) <= 4 * 5 + 10 and episode[:2] == ["grasp", "grasp"]
     # a second time with the same sketch resumes the same folder (same spec): finished
     r = maple("run", BREAD, "--budget", "smoke", "--sketch", str(sketch), "--runs-dir",
               str(tmp_path / "runs"), "--resume", "--no-progress")  # fmt: skip

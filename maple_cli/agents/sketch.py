@@ -16,18 +16,13 @@ from maple_cli.spec.schema import SketchSpec
 ATOMIC = "atomic"
 
 
-def walk_steps(sketch: Sequence[str]) -> list[str]:
-    """The walk's steps: consecutive repeats of a primitive are one step (each step already
-    repeats until its affordance is high), so `grasp grasp reach` walks `grasp reach`."""
-    out: list[str] = []
-    for name in sketch:
-        if not out or out[-1] != name:
-            out.append(name)
-    return out
-
-
 class SketchWalk:
-    """Which primitive each call of an episode makes, under a fixed sketch."""
+    """Which primitive each call of an episode makes, under a fixed sketch.
+
+    Every entry of the sketch is a step, repeats included (the paper iterates through the
+    sketch's primitives): a source's reach x3 walks three reaches. Merged into one, a reach
+    whose affordance is high at once would end at its step cap short of a far goal and move
+    the walk on (measured on PickPlaceBread, docs/benchmarks.md)."""
 
     def __init__(self, spec: SketchSpec, names: Sequence[str]) -> None:
         names = list(names)
@@ -47,7 +42,7 @@ class SketchWalk:
                 ]
             )
         self.spec = spec
-        self._steps = [names.index(p) for p in walk_steps(spec.primitives)]
+        self._steps = [names.index(p) for p in spec.primitives]
         self._atomic = names.index(ATOMIC) if ATOMIC in names else -1
         self.reset()
 
