@@ -140,7 +140,13 @@ def run(
     from maple_cli.run_folder import RunFolderError, check_folder, read_run_file
     from maple_cli.runner import Runner, resume_diff, saved_spec
     from maple_cli.spec import SpecError
-    from maple_cli.spec.loader import DEMO_EPISODES, demo_overrides, locate_errors, resolve_spec
+    from maple_cli.spec.loader import (
+        DEMO_EPISODES,
+        demo_overrides,
+        demos_label,
+        locate_errors,
+        resolve_spec,
+    )
 
     overrides = list(sets) + ([f"seed={seed}"] if seed is not None else [])
     label = baseline
@@ -154,7 +160,7 @@ def run(
         if not demos.is_file():
             what = "is a folder" if demos.is_dir() else "no such file"
             fail([f"--demos {demos}: {what}; give a plan file, e.g. specs/plans/lift.yaml"])
-        label += "_demos"
+        label = demos_label(label)
         overrides += demo_overrides(demos, demo_episodes or DEMO_EPISODES)
     if label != baseline:
         overrides.append(f"baseline={label}")

@@ -62,10 +62,9 @@ class Run:
         f = self.final or {}
         sketches, successes = f.get("sketches"), f.get("successes")
         recorded = isinstance(sketches, list) and isinstance(successes, list)
-        cuts = (
-            f.get("solved_calls") if upto_success else [None] * (len(sketches) if recorded else 0)
-        )
-        if recorded and isinstance(cuts, list):
+        cuts = f.get("solved_calls") if upto_success else None
+        if recorded and (not upto_success or isinstance(cuts, list)):
+            cuts = cuts or [None] * len(sketches)
             solved = [
                 [str(x) for x in (s[:n] if isinstance(n, int) and n > 0 else s)]
                 for s, ok, n in zip(sketches, successes, cuts, strict=False)

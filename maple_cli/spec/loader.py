@@ -283,9 +283,15 @@ DEMO_EPISODES = 20
 """Plan episodes of `--demos` unless `--demo-episodes` says otherwise."""
 
 
+def demos_label(baseline: str) -> str:
+    """The baseline of a run with plan demonstrations: labelled, so that its numbers never
+    sit in `baseline`'s row (the schema refuses train.demos under another label)."""
+    return f"{baseline}_demos"
+
+
 def demo_overrides(plan: Path, episodes: int = DEMO_EPISODES) -> list[str]:
     """The overrides of a run with plan demonstrations (beyond the paper); the run's
-    baseline must also become `<baseline>_demos` (`maple run --demos`, `maple sweep
+    baseline must also become `demos_label(baseline)` (`maple run --demos`, `maple sweep
     --demos`)."""
     return [
         f"train.demos.plan={json.dumps(str(plan.resolve()))}",

@@ -13,7 +13,14 @@ from typing import Any
 
 from maple_cli.run_folder import run_key
 from maple_cli.spec import SpecError
-from maple_cli.spec.loader import demo_overrides, find_sidecar, load_spec, read_sidecar, task_plan
+from maple_cli.spec.loader import (
+    demo_overrides,
+    demos_label,
+    find_sidecar,
+    load_spec,
+    read_sidecar,
+    task_plan,
+)
 from maple_cli.spec.reader import read_yaml
 
 NOT_TASKS = {"defaults.yaml", "baselines.yaml", "budgets.yaml"}
@@ -47,7 +54,7 @@ class RunItem:
     def label(self) -> str:
         """The run's baseline as its folder and report name it: `<baseline>_demos` with
         demonstrations (beyond the paper, never in the baseline's row)."""
-        return f"{self.baseline}_demos" if self.demos else self.baseline
+        return demos_label(self.baseline) if self.demos else self.baseline
 
     @property
     def key(self) -> str:
@@ -206,7 +213,7 @@ def expand(
     for path in spec_paths:
         plan = plans.get(path)
         for baseline in baselines:
-            extra = [*demo_overrides(plan), f"baseline={baseline}_demos"] if plan else []
+            extra = [*demo_overrides(plan), f"baseline={demos_label(baseline)}"] if plan else []
             try:
                 spec = load_spec(
                     path, baseline=baseline, budget=budget, overrides=overrides + extra
