@@ -95,13 +95,17 @@ class EpisodeResult:
     atomic_steps: int = 0
     task_reward: float = 0.0
     ret: float = 0.0
-    success: bool = False
     sketch: list[str] = field(default_factory=list)
     call_steps: list[int] = field(default_factory=list)
     """Atomic steps of each call of the sketch (the skill maps' segment widths)."""
     solved_calls: int | None = None
     """Calls up to and including the first during which the task was solved (None: never):
     the sketch's solving prefix (episodes run on after a success, reference section 1)."""
+
+    @property
+    def success(self) -> bool:
+        """Whether any atomic step of the episode solved the task."""
+        return self.solved_calls is not None
 
 
 @dataclass(frozen=True)
@@ -700,7 +704,6 @@ class Runner:
             res.ret += float(r)
             if info["task_success_any"] and res.solved_calls is None:
                 res.solved_calls = res.calls + 1
-            res.success = res.solved_calls is not None
             res.sketch.append(str(info["primitive"]))
             res.call_steps.append(int(info["atomic_steps"]))
             res.calls += 1

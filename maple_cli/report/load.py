@@ -60,28 +60,32 @@ class Run:
         `solved_calls`, else from the logged calls; a record with neither keeps whole
         sketches and says so in the source."""
         f = self.final or {}
-        sketches, successes = f.get("sketches"), f.get("successes")
-        recorded = isinstance(sketches, list) and isinstance(successes, list)
-        cuts = f.get("solved_calls") if upto_success else None
-        if recorded and (not upto_success or isinstance(cuts, list)):
-            cuts = cuts or [None] * len(sketches)
-            solved = [
-                [str(x) for x in (s[:n] if isinstance(n, int) and n > 0 else s)]
-                for s, ok, n in zip(sketches, successes, cuts, strict=False)
-                if ok is True and isinstance(s, list)
-            ]
-            return solved, "final.json"
+        sketches, successes, cuts = f.get("sketches"), f.get("successes"), f.get("solved_calls")
+        whole = None
+        if isinstance(sketches, list) and isinstance(successes, list):
+            if upto_success and isinstance(cuts, list):
+                return _solved(sketches, successes, cuts), "final.json"
+            whole = _solved(sketches, successes, [None] * len(sketches))
+            if not upto_success:
+                return whole, "final.json"
         eps = [e for e in read_episodes(self.path, modes=("eval",)).episodes if "epoch" in e]
         eps = [e for e in eps if isinstance(e["epoch"], int) and isinstance(e.get("sketch"), list)]
-        if not eps:
-            if recorded:  # no logs kept: whole sketches, said so
-                return self.solved_eval_sketches()[0], "final.json (whole episodes)"
-            return [], "none"
+        if not eps:  # no logs kept: final.json's whole sketches, said so
+            return ([], "none") if whole is None else (whole, "final.json (whole episodes)")
         last = max(e["epoch"] for e in eps)
         final = [e for e in eps if e["epoch"] == last and e.get("success") is True]
         cut = _solved_calls(self.path, last) if upto_success else {}
         solved = [e["sketch"][: cut.get(e.get("episode"), len(e["sketch"]))] for e in final]
         return solved, f"mcap epoch {last}"
+
+
+def _solved(sketches: list, successes: list, cuts: list) -> list[list[str]]:
+    """final.json's solved sketches, each cut after its solving call where `cuts` says."""
+    return [
+        [str(x) for x in (s[:n] if isinstance(n, int) and n > 0 else s)]
+        for s, ok, n in zip(sketches, successes, cuts, strict=False)
+        if ok is True and isinstance(s, list)
+    ]
 
 
 def _solved_calls(run: Path, epoch: int) -> dict[int, int]:
