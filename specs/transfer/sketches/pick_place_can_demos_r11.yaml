@@ -4,7 +4,7 @@
 # this is their medoid, each cut after the call that solved the task:
 #   maple sketch runs/search/r11/pick_place_can/maple_demos/seed_100 --json
 # (release -> grasp -> reach x3 -> release; total edit distance 17 to the other seven).
-# The walk repeats each step until its affordance is high, so reach x3 walks one reach step
-# that is repeated (up to 5 times) until its target is above the can's bin.
+# The walk takes every entry as a step (reach x3 is three reach steps), each repeated up to
+# 5 times until its affordance score is high.
 #   maple run specs/transfer/pick_place_bread.yaml --sketch specs/transfer/sketches/pick_place_can_demos_r11.yaml
 sketch: [release, grasp, reach, reach, reach, release]
