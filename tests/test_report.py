@@ -401,9 +401,9 @@ def test_sketch_command(tmp_path: Path) -> None:
 
 
 def test_sketch_is_cut_after_the_solving_call(tmp_path: Path) -> None:
-    """`maple sketch` takes each solved sketch up to the call that first solved the task
-    (final.json's solved_calls, else the logged calls' task_success_any); f_comp keeps the
-    whole episodes."""
+    """`maple sketch` and the report (f_comp, most frequent sketches) take each solved
+    sketch up to the call that first solved the task (final.json's solved_calls, else the
+    logged calls' task_success_any)."""
     from maple_cli.cli import app
 
     root = tmp_path / "runs"
@@ -420,8 +420,13 @@ def test_sketch_is_cut_after_the_solving_call(tmp_path: Path) -> None:
     # cut: [grasp reach release], [grasp reach], [atomic grasp reach release]; distances
     # 1+2=3, 1+3=4, 2+3=5 (uncut, the second would be the medoid)
     assert doc["sketch"] == ["grasp", "reach", "release"] and doc["source"] == "final.json"
-    loaded, _ = load_runs(root)
-    assert loaded[0].solved_eval_sketches() == (sk, "final.json")
+    cut = [sk[0][:3], sk[1][:2], sk[2][:4]]
+    loaded, warnings = load_runs(root)
+    assert loaded[0].solved_eval_sketches() == (cut, "final.json")
+    rep = build_report(loaded, root, warnings)
+    assert rep.sketches[("PickPlaceCan", "maple")].top[0] == (cut[0], 1)
+    assert rep.fcomp[("PickPlaceCan", "maple")].values == [pytest.approx(f_comp(cut))]
+    assert f_comp(cut) != pytest.approx(f_comp(sk))
 
     # the same episodes, known only from the logs
     del final["sketches"], final["successes"], final["solved_calls"]
@@ -445,8 +450,9 @@ def test_sketch_is_cut_after_the_solving_call(tmp_path: Path) -> None:
 
 
 def test_skill_maps_from_final_call_steps(tmp_path: Path) -> None:
-    """A skill map per (task, method) with solved final episodes that carry call_steps; a
-    record without call_steps (older runs) gets none, and the report says nothing false."""
+    """A skill map per (task, method) with solved final episodes that carry call_steps,
+    each row cut after its solving call where solved_calls says; a record without
+    call_steps (older runs) gets none, and the report says nothing false."""
     from maple_cli.cli import app
 
     root = tmp_path / "runs"
@@ -456,6 +462,8 @@ def test_skill_maps_from_final_call_steps(tmp_path: Path) -> None:
                      successes=[True, False])  # fmt: skip
         final = json.loads((d / "final.json").read_text())
         final["call_steps"] = [[14 + seed, 15, 1], [9]]
+        if seed == 1:  # solved at its second call: the row ends there
+            final["solved_calls"] = [2, None]
         (d / "final.json").write_text(json.dumps(final))
     make_run(root, "stack", "Stack", "maple", 0, success=1.0, curve=[3.0])  # no call_steps
     loaded, warnings = load_runs(root)
@@ -463,7 +471,7 @@ def test_skill_maps_from_final_call_steps(tmp_path: Path) -> None:
     rows = rep.skills[("Lift", "maple")]
     assert [(r.seed, r.sketch, r.steps) for r in rows] == [
         (0, ["grasp", "reach", "atomic"], [14, 15, 1]),
-        (1, ["grasp", "reach", "atomic"], [15, 15, 1]),
+        (1, ["grasp", "reach"], [15, 15]),
     ]
     assert ("Stack", "maple") not in rep.skills
     out = tmp_path / "out"

@@ -250,7 +250,7 @@ def run_sketch(run: Path) -> dict:
     mine = [r for r in runs if r.path.resolve() == run.resolve()]
     if not mine:
         fail([f"{run}: not a readable run folder; see `maple report {run}` for why"])
-    solved, source = mine[0].solved_eval_sketches(upto_success=True)
+    solved, source = mine[0].solved_eval_sketches()
     if not solved:
         fail([f"{run}: no solved episode in its final evaluation ({source}); a sketch needs "
               "at least one success: train longer or pick another run"])  # fmt: skip

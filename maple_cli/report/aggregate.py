@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from maple_cli.report.compositionality import f_comp
-from maple_cli.report.load import Run, load_manifest
+from maple_cli.report.load import Run, cut_at, load_manifest
 
 TASK_ORDER = [
     "Lift", "Door", "PickPlaceCan", "Wipe", "Stack", "NutAssemblyRound", "Cleanup",
@@ -92,19 +92,22 @@ class SkillRow:
 
 
 def skill_rows(runs: list[Run], col: dict[str, str]) -> dict[tuple[str, str], list[SkillRow]]:
-    """Solved final-evaluation episodes per (task, method), from final.json (records
-    without call_steps, written before it existed, are left out)."""
+    """Solved final-evaluation episodes per (task, method), from final.json, each cut
+    after its solving call where `solved_calls` says (records without call_steps, written
+    before it existed, are left out)."""
     out: dict[tuple[str, str], list[SkillRow]] = defaultdict(list)
     for r in sorted(runs, key=lambda r: r.seed):
         f = r.final or {}
         sk, st, ok = f.get("sketches"), f.get("call_steps"), f.get("successes")
         if not (isinstance(sk, list) and isinstance(st, list) and isinstance(ok, list)):
             continue
-        for names, steps, solved in zip(sk, st, ok, strict=False):
+        cuts = f.get("solved_calls")
+        cuts = cuts if isinstance(cuts, list) else [None] * len(sk)
+        for names, steps, solved, cut in zip(sk, st, ok, cuts, strict=False):
             ok_row = solved is True and isinstance(names, list) and isinstance(steps, list)
             if ok_row and len(names) == len(steps) and all(isinstance(n, int) for n in steps):
                 out[(col[r.label], r.baseline)].append(
-                    SkillRow(r.seed, [str(n) for n in names], [int(n) for n in steps])
+                    SkillRow(r.seed, [str(x) for x in cut_at(names, cut)], cut_at(steps, cut))
                 )
     return dict(out)
 
@@ -189,7 +192,8 @@ def compositionality(
     runs: list[Run], col: dict[str, str], top: int
 ) -> tuple[dict[tuple[str, str], Stat], dict[tuple[str, str], Sketches], list[str]]:
     """f_comp per (task, method): computed per seed over its solved final-evaluation
-    sketches, then mean +- std over seeds; and the most frequent solved sketches."""
+    sketches (each cut after its solving call: Run.solved_eval_sketches), then mean +- std
+    over seeds; and the most frequent solved sketches."""
     fc: dict[tuple[str, str], Stat] = {}
     counts: dict[tuple[str, str], Counter] = defaultdict(Counter)
     totals: dict[tuple[str, str], list[int]] = defaultdict(lambda: [0, 0])
@@ -200,7 +204,11 @@ def compositionality(
         key = (col[r.label], r.baseline)
         solved, source = r.solved_eval_sketches()
         if source.startswith("mcap"):
-            notes.append(f"{r.label}: final.json has no sketches; used the logged {source}")
+            notes.append(f"{r.label}: final.json lacks sketches or solved_calls; used the "
+                         f"logged {source}")  # fmt: skip
+        elif source.endswith("(whole episodes)"):
+            notes.append(f"{r.label}: final.json predates solved_calls and no logs are "
+                         "kept: whole episodes, not cut after the solving call")  # fmt: skip
         counts[key].update(tuple(s) for s in solved)
         totals[key][0] += len(solved)
         successes = r.final.get("successes")

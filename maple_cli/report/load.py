@@ -51,38 +51,41 @@ class Run:
     def label(self) -> str:
         return rf.run_key(self.name, self.baseline, self.seed)
 
-    def solved_eval_sketches(self, upto_success: bool = False) -> tuple[list[list[str]], str]:
-        """Sketches of the solved episodes of the final evaluation, and where they came
-        from: final.json, else the last evaluation's episodes in the MCAP logs.
-
-        `upto_success`: each sketch cut after the call that first solved the task (an
-        episode runs on to its time limit after a success), from final.json's
-        `solved_calls`, else from the logged calls; a record with neither keeps whole
-        sketches and says so in the source."""
+    def solved_eval_sketches(self) -> tuple[list[list[str]], str]:
+        """Sketches of the solved episodes of the final evaluation, each cut after the call
+        that first solved the task (an episode runs on to its time limit after a success;
+        the paper's sketches are of trajectories that solved it), and where they came from:
+        final.json's `solved_calls`, else the last evaluation in the MCAP logs; a record
+        with neither keeps whole sketches and says so in the source."""
         f = self.final or {}
         sketches, successes, cuts = f.get("sketches"), f.get("successes"), f.get("solved_calls")
         whole = None
         if isinstance(sketches, list) and isinstance(successes, list):
-            if upto_success and isinstance(cuts, list):
+            if isinstance(cuts, list):
                 return _solved(sketches, successes, cuts), "final.json"
             whole = _solved(sketches, successes, [None] * len(sketches))
-            if not upto_success:
-                return whole, "final.json"
         eps = [e for e in read_episodes(self.path, modes=("eval",)).episodes if "epoch" in e]
         eps = [e for e in eps if isinstance(e["epoch"], int) and isinstance(e.get("sketch"), list)]
         if not eps:  # no logs kept: final.json's whole sketches, said so
             return ([], "none") if whole is None else (whole, "final.json (whole episodes)")
         last = max(e["epoch"] for e in eps)
         final = [e for e in eps if e["epoch"] == last and e.get("success") is True]
-        cut = _solved_calls(self.path, last) if upto_success else {}
+        cut = _solved_calls(self.path, last)
         solved = [e["sketch"][: cut.get(e.get("episode"), len(e["sketch"]))] for e in final]
         return solved, f"mcap epoch {last}"
+
+
+def cut_at(calls: list, solved_calls: object) -> list:
+    """One episode's per-call list (sketch or call_steps) up to and including its solving
+    call, when final.json's `solved_calls` entry gives one."""
+    ok = isinstance(solved_calls, int) and not isinstance(solved_calls, bool) and solved_calls > 0
+    return calls[:solved_calls] if ok else calls
 
 
 def _solved(sketches: list, successes: list, cuts: list) -> list[list[str]]:
     """final.json's solved sketches, each cut after its solving call where `cuts` says."""
     return [
-        [str(x) for x in (s[:n] if isinstance(n, int) and n > 0 else s)]
+        [str(x) for x in cut_at(s, n)]
         for s, ok, n in zip(sketches, successes, cuts, strict=False)
         if ok is True and isinstance(s, list)
     ]

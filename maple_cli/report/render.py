@@ -68,9 +68,10 @@ SUCCESS_NOTE = (
     "seeds in brackets; Average is the mean over the tasks of the row."
 )
 FCOMP_NOTE = (
-    "Compositionality f_comp (paper eq. 3) of the solved final-evaluation episodes: each "
-    "non-atomic primitive type one token, each atomic call a unique token, mean of "
-    "1 - Levenshtein / max length over ordered pairs; per seed, then mean ± std over seeds."
+    "Compositionality f_comp (paper eq. 3) of the solved final-evaluation episodes, each "
+    "up to the call that solved the task: each non-atomic primitive type one token, each "
+    "atomic call a unique token, mean of 1 - Levenshtein / max length over ordered pairs; "
+    "per seed, then mean ± std over seeds."
 )
 
 NO_FCOMP = (
@@ -143,8 +144,9 @@ def to_markdown(rep: Report, figures: list[Path], base: Path | None = None) -> s
     for title, note, group in (
         ("Learning curves", "Normalised task reward (0-100) against atomic steps; mean ± std "
          "over seeds.", curves),
-        ("Skill maps", "One row per solved final-evaluation episode; each call a segment "
-         "coloured by primitive, as wide as its atomic steps.", skills),
+        ("Skill maps", "One row per solved final-evaluation episode, up to the call that "
+         "solved the task; each call a segment coloured by primitive, as wide as its atomic "
+         "steps.", skills),
     ):  # fmt: skip
         if not group:
             continue
@@ -165,7 +167,8 @@ def to_markdown(rep: Report, figures: list[Path], base: Path | None = None) -> s
         out += [
             "## Task sketches",
             "",
-            "Most frequent sketches of solved final-evaluation episodes.",
+            "Most frequent sketches of solved final-evaluation episodes, each up to the call "
+            "that solved the task.",
             "",
         ]
         out += _md_table(["Task", "Method", "Sketch", "Share"], [list(r) for r in rows_s], 4)
