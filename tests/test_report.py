@@ -19,9 +19,10 @@ from typer.testing import CliRunner
 
 from maple_cli.cli import report as report_cli
 from maple_cli.logging.mcap_log import EpisodeLogger
-from maple_cli.report.aggregate import build_report
+from maple_cli.report.aggregate import TASK_ORDER, build_report
 from maple_cli.report.compositionality import f_comp, levenshtein, show, tokens
 from maple_cli.report.load import load_runs
+from maple_cli.report.render import success_rows
 
 ROOT = Path(__file__).resolve().parents[1]
 DEAD_PID = 2**22 + 12345  # above the default pid_max: no such process
@@ -515,3 +516,52 @@ def test_signals_tables_from_a_real_run(tmp_path: Path) -> None:
     mean = sum(float(c["reward"]) for c in calls) / len(calls)
     assert rows[1].endswith(f"| {mean:.2f} ({2.0 * mean / (1 - 0.9):.0f}) |")
     assert signals.main([str(tmp_path / "nowhere")]) == 2
+
+
+def test_paper_table_matches_the_papers_own_averages() -> None:
+    """The transcribed table against the averages the paper's text states (MAPLE 90%,
+    Atomic 19%, Flat 36%, Open Loop 41%, DAC 11%, Non-Atomic 79%): a cell copied wrong by
+    8 points or more moves its row's mean by 1."""
+    from maple_cli.report.paper import PAPER_SUCCESS
+
+    stated = {"maple": 90, "atomic": 19, "flat": 36, "open_loop": 41, "dac": 11,
+              "non_atomic": 79}  # fmt: skip
+    assert set(PAPER_SUCCESS) == set(stated)
+    for method, average in stated.items():
+        cells = PAPER_SUCCESS[method]
+        assert list(cells) == TASK_ORDER
+        # the paper rounds one way or the other (MAPLE 90.6 -> 90, Open Loop 40.6 -> 41)
+        assert abs(sum(m for m, _ in cells.values()) / len(cells) - average) < 1, method
+
+
+def test_report_paper_rows(tmp_path: Path) -> None:
+    """`--paper` puts the paper's row beneath each method it reports, for our tasks only,
+    its average over the tasks of our row; labelled methods (demos) get none."""
+    from maple_cli.cli import app
+
+    root = tmp_path / "runs"
+    make_run(root, "lift", "Lift", "maple", 0, success=0.5, curve=[1.0])
+    make_run(root, "peg", "PegInsertion", "atomic", 0, success=0.1, curve=[1.0])
+    make_run(root, "peg", "PegInsertion", "maple_demos", 0, success=0.75, curve=[1.0])
+    loaded, warnings = load_runs(root)
+    plain = build_report(loaded, root, warnings)
+    assert plain.paper == {} and "paper" not in " ".join(r[0] for r in success_rows(plain))
+    rep = build_report(loaded, root, warnings, paper=True)
+    assert rep.paper == {
+        ("Lift", "maple"): (100.0, 0.0), ("PegInsertion", "maple"): (100.0, 0.0),
+        ("Lift", "atomic"): (98.0, 2.4), ("PegInsertion", "atomic"): (0.0, 0.0),
+    }  # fmt: skip
+    assert rep.paper_average == {"maple": (100.0, 1), "atomic": (0.0, 1)}
+    rows = {r[0]: r[1:] for r in success_rows(rep)}
+    assert rows["Atomic, paper"] == ["98.0 ± 2.4 (5)", "0.0 ± 0.0 (5)", "0.0 (1/2 tasks)"]
+    assert rows["MAPLE, paper"] == ["100.0 ± 0.0 (5)", "100.0 ± 0.0 (5)", "100.0 (1/2 tasks)"]
+    assert "MAPLE + plan demos, paper" not in rows
+    out = tmp_path / "out"
+    r = CliRunner().invoke(app, ["report", str(root), "--paper", "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    md = (out / "report.md").read_text()
+    assert "| Atomic, paper | 98.0 ± 2.4 (5) |" in md and "Rows marked 'paper'" in md
+    doc = json.loads((out / "report.json").read_text())
+    assert {"task": "Lift", "method": "atomic", "mean": 98.0, "std": 2.4, "n": 5} in doc["paper"]
+    csv_text = (out / "report.csv").read_text()
+    assert "paper_success_rate_pct,Lift,Atomic,98.0000,2.4000,5," in csv_text

@@ -50,6 +50,9 @@ def report(
     ),
     top: int = typer.Option(3, "--top", min=1, help="Most frequent sketches shown per cell."),
     deep: bool = typer.Option(False, "--deep", help="Read every log segment to find damage."),
+    paper: bool = typer.Option(
+        False, "--paper", help="Add the paper's success rates beneath each method it reports."
+    ),
     no_files: bool = typer.Option(False, "--no-files", help="Print only; write nothing."),
     as_json: bool = typer.Option(False, "--json", help="Same as --format json."),
 ) -> None:
@@ -73,7 +76,7 @@ def report(
         runs, warnings = load_runs(runs_dir, deep=deep)
         if not runs:
             fail([f"{runs_dir}: no run folders (none holds a run.json); run `maple run` first"])
-        rep = build_report(runs, runs_dir, warnings, top=top)
+        rep = build_report(runs, runs_dir, warnings, top=top, paper=paper)
         figures: list[Path] = []
         if not no_files:
             figures = _write_report(rep, folder)

@@ -14,6 +14,7 @@ import numpy as np
 
 from maple_cli.report.compositionality import f_comp
 from maple_cli.report.load import Run, cut_at, load_manifest
+from maple_cli.report.paper import PAPER_SUCCESS
 
 TASK_ORDER = [
     "Lift", "Door", "PickPlaceCan", "Wipe", "Stack", "NutAssemblyRound", "Cleanup",
@@ -129,6 +130,10 @@ class Report:
     steps (final.json's call_steps), for the skill maps."""
     health: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+    paper: dict[tuple[str, str], tuple[float, float]] = field(default_factory=dict)
+    """With `--paper`: the paper's (mean, std) final success per (task, method) we have."""
+    paper_average: dict[str, tuple[float, int]] = field(default_factory=dict)
+    """With `--paper`: per method, the paper's mean over the tasks of our row."""
 
 
 def task_labels(runs: list[Run]) -> dict[str, str]:
@@ -261,8 +266,11 @@ def health(runs: list[Run], root: Path, col: dict[str, str]) -> list[str]:
     return lines
 
 
-def build_report(runs: list[Run], root: Path, warnings: list[str], top: int = 3) -> Report:
-    """Everything the report prints, from loaded runs."""
+def build_report(
+    runs: list[Run], root: Path, warnings: list[str], top: int = 3, paper: bool = False
+) -> Report:
+    """Everything the report prints, from loaded runs (`paper`: the paper's success rates
+    beside ours, for the methods and tasks it reports)."""
     col = task_labels(runs)
     rep = Report(Path(root), runs, warnings=list(warnings))
     rep.tasks = _task_sort({col[r.label] for r in runs})
@@ -272,9 +280,23 @@ def build_report(runs: list[Run], root: Path, warnings: list[str], top: int = 3)
         means = [rep.success[(t, m)].mean for t in rep.tasks if (t, m) in rep.success]
         if means:
             rep.average[m] = (float(np.mean(means)), len(means))
+    if paper:
+        _add_paper(rep)
     rep.curves = learning_curves(runs, col)
     rep.fcomp, rep.sketches, notes = compositionality(runs, col, top)
     rep.skills = skill_rows(runs, col)
     rep.warnings += notes
     rep.health = health(runs, Path(root), col)
     return rep
+
+
+def _add_paper(rep: Report) -> None:
+    """The paper's cells for our (task, method) columns and rows; its average over the
+    tasks our row covers, so the two averages compare."""
+    for m in rep.methods:
+        row = PAPER_SUCCESS.get(m, {})
+        cells = {t: row[t] for t in rep.tasks if t in row}
+        rep.paper.update({(t, m): v for t, v in cells.items()})
+        ours = [cells[t][0] for t in cells if (t, m) in rep.success]
+        if ours:
+            rep.paper_average[m] = (float(np.mean(ours)), len(ours))

@@ -14,6 +14,7 @@ from rich.table import Table
 
 from maple_cli.report.aggregate import SKILLS_PREFIX, Report, Stat, method_name
 from maple_cli.report.compositionality import show
+from maple_cli.report.paper import PAPER_SEEDS
 
 DASH = "–"
 
@@ -25,20 +26,37 @@ def cell(s: Stat | None, digits: int = 1, seeds: bool = True) -> str:
     return f"{text} ({s.n})" if seeds else text
 
 
-def average_cell(rep: Report, method: str) -> str:
-    if method not in rep.average:
+def average_cell(rep: Report, method: str, paper: bool = False) -> str:
+    averages = rep.paper_average if paper else rep.average
+    if method not in averages:
         return DASH
-    mean, n = rep.average[method]
+    mean, n = averages[method]
     return f"{mean:.1f}" if n == len(rep.tasks) else f"{mean:.1f} ({n}/{len(rep.tasks)} tasks)"
 
 
+def paper_cell(rep: Report, task: str, method: str) -> str:
+    if (task, method) not in rep.paper:
+        return DASH
+    mean, std = rep.paper[(task, method)]
+    return f"{mean:.1f} ± {std:.1f} ({PAPER_SEEDS})"
+
+
 def success_rows(rep: Report) -> list[list[str]]:
-    return [
-        [method_name(m)]
-        + [cell(rep.success.get((t, m))) for t in rep.tasks]
-        + [average_cell(rep, m)]
-        for m in rep.methods
-    ]
+    """One row per method; with `--paper`, the paper's row beneath each method it has."""
+    rows = []
+    for m in rep.methods:
+        rows.append(
+            [method_name(m)]
+            + [cell(rep.success.get((t, m))) for t in rep.tasks]
+            + [average_cell(rep, m)]
+        )
+        if any((t, m) in rep.paper for t in rep.tasks):
+            rows.append(
+                [f"{method_name(m)}, paper"]
+                + [paper_cell(rep, t, m) for t in rep.tasks]
+                + [average_cell(rep, m, paper=True)]
+            )
+    return rows
 
 
 def fcomp_rows(rep: Report) -> list[list[str]]:
@@ -67,6 +85,10 @@ SUCCESS_NOTE = (
     "Final task success rate (%) of the final evaluation: mean ± std over seeds (ddof 0), "
     "seeds in brackets; Average is the mean over the tasks of the row."
 )
+PAPER_NOTE = (
+    "Rows marked 'paper': the paper's appendix table (5 seeds, ~3M atomic steps a run); "
+    "their Average is over the tasks of our row above."
+)
 FCOMP_NOTE = (
     "Compositionality f_comp (paper eq. 3) of the solved final-evaluation episodes, each "
     "up to the call that solved the task: each non-atomic primitive type one token, each "
@@ -88,6 +110,8 @@ def print_table(rep: Report, figures: list[Path], console: Console) -> None:
         t.add_row(*row)
     console.print(t)
     console.print(SUCCESS_NOTE, style="dim")
+    if rep.paper:
+        console.print(PAPER_NOTE, style="dim")
     rows = fcomp_rows(rep)
     if rows:
         t = Table(title="Compositionality f_comp", title_justify="left")
@@ -139,7 +163,7 @@ def to_markdown(rep: Report, figures: list[Path], base: Path | None = None) -> s
     """Markdown a user can paste into a paper or a README (figure links relative to `base`)."""
     out = [f"# MAPLE results: `{rep.root}`", "", "## Final task success rates (%)", ""]
     out += _md_table(["Method", *rep.tasks, "Average"], success_rows(rep))
-    out += ["", SUCCESS_NOTE, ""]
+    out += ["", SUCCESS_NOTE, *([PAPER_NOTE] if rep.paper else []), ""]
     curves, skills = split_figures(figures)
     for title, note, group in (
         ("Learning curves", "Normalised task reward (0-100) against atomic steps; mean ± std "
@@ -193,6 +217,13 @@ def to_dict(rep: Report, figures: list[Path]) -> dict[str, Any]:
             {"task": t, "method": m, **_stat(s)} for (t, m), s in sorted(rep.success.items())
         ],
         "average": [{"method": m, "mean": v, "tasks": n} for m, (v, n) in rep.average.items()],
+        "paper": [
+            {"task": t, "method": m, "mean": v, "std": sd, "n": PAPER_SEEDS}
+            for (t, m), (v, sd) in sorted(rep.paper.items())
+        ],
+        "paper_average": [
+            {"method": m, "mean": v, "tasks": n} for m, (v, n) in rep.paper_average.items()
+        ],
         "compositionality": [
             {"task": t, "method": m, **_stat(s)} for (t, m), s in sorted(rep.fcomp.items())
         ],
@@ -252,6 +283,11 @@ def to_csv(rep: Report) -> str:
         if m in rep.average:
             v, n = rep.average[m]
             w.writerow(["success_rate_pct", f"Average ({n} tasks)", method_name(m), f"{v:.4f}"])
+        for t in rep.tasks:
+            if (t, m) in rep.paper:
+                v, sd = rep.paper[(t, m)]
+                w.writerow(["paper_success_rate_pct", t, method_name(m), f"{v:.4f}", f"{sd:.4f}",
+                            PAPER_SEEDS, ""])  # fmt: skip
     for m in rep.methods:
         for t in rep.tasks:
             if (t, m) in rep.fcomp:
