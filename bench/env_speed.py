@@ -10,8 +10,10 @@ to round, so load from other processes on a shared machine falls on both):
   per seed: its calls are multi-step primitives, as a trained policy's mostly are. Success,
   task reward and the qpos of every atomic step are compared between the loops;
 - `physics`: the raw limit, `n_substeps x (mj_step1 + mj_step2)` per control step, timed
-  from the states the lean loop's atomic calls passed through (mj_setState, then the
-  substeps with the controls recorded there): no controller at all.
+  from the states the lean loop passed through (mj_setState, then the substeps with the
+  controls recorded there): no controller at all. Atomic calls and plan calls each get
+  their own limit, from their own states (a plan's contacts, Wipe's pressing or Nut's
+  mesh contacts, cost more than random arm motion).
 
 Speeds are CPU seconds of this process (time.process_time) and wall seconds; the ratio is
 the median over rounds of (robosuite time / lean time) for the same work. Writes
@@ -81,22 +83,26 @@ class Clock:
         self.wall = time.perf_counter() - self.wall
 
 
+def sim_state(env) -> np.ndarray:
+    """MuJoCo's integration state (controls included), for physics_rate to start from."""
+    m, d = env.env.sim.model._model, env.env.sim.data._data
+    s = np.empty(mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_INTEGRATION))
+    mujoco.mj_getState(m, d, s, mujoco.mjtState.mjSTATE_INTEGRATION)
+    return s
+
+
 def atomic_round(env, calls: int, seed: int, states: list | None = None) -> tuple[Clock, int]:
     """`calls` random atomic calls from a seeded reset (resets are not timed)."""
     rng = np.random.default_rng(seed)
     params = rng.uniform(-1, 1, (calls, env.max_param_dim))
     env.reset(seed)
-    m, d = env.env.sim.model._model, env.env.sim.data._data
-    size = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_INTEGRATION)
     steps, total = 0, Clock()
     total.cpu = total.wall = 0.0
     for k in range(calls):
         if env.steps_used >= env.horizon:
             env.reset(seed + 1000 + k)
         if states is not None:  # the state this control step starts from (not timed)
-            s = np.empty(size)
-            mujoco.mj_getState(m, d, s, mujoco.mjtState.mjSTATE_INTEGRATION)
-            states.append(s)
+            states.append(sim_state(env))
         with Clock() as c:
             env.step(0, params[k])
         total.cpu += c.cpu
@@ -122,9 +128,20 @@ def physics_rate(env, states: list) -> tuple[float, float]:
     return len(states) / cpu, len(states) / wall
 
 
-def plan_episode(env, plan, seed: int) -> tuple[Clock, dict, np.ndarray]:
+def plan_episode(
+    env, plan, seed: int, states: list | None = None
+) -> tuple[Clock, dict, np.ndarray]:
+    """One plan episode, timed; the qpos after every atomic step, and into `states` the
+    state each atomic step after the first starts from (the hook is timed: record on
+    every loop so that it costs each the same)."""
     trace: list[np.ndarray] = []
-    env.on_atomic_step = lambda: trace.append(env.env.sim.data.qpos.copy())
+
+    def hook() -> None:
+        trace.append(env.env.sim.data.qpos.copy())
+        if states is not None:
+            states.append(sim_state(env))
+
+    env.on_atomic_step = hook
     try:
         with Clock() as c:
             res = run_episode(env, plan, seed=seed)
@@ -171,10 +188,11 @@ def bench_task(
     psteps = {loop: 0 for loop in loops}
     outcome = {loop: [] for loop in loops}
     max_dev, differing = 0.0, []
+    plan_states: dict[str, list] = {loop: [] for loop in loops}  # recorded on all: same cost
     for seed in range(plan_seeds):
         traces = {}
         for loop in rotated(loops, seed):
-            c, out, trace = plan_episode(envs[loop], plans[loop], seed)
+            c, out, trace = plan_episode(envs[loop], plans[loop], seed, plan_states[loop])
             pcpu[loop].append(c.cpu)
             psteps[loop] += out["steps"]
             outcome[loop].append(out)
@@ -200,7 +218,9 @@ def bench_task(
         row["plan_ratio_cpu"] = median_ratio(per_step("robosuite"), per_step("fast"))
         if TASK_CODE in loops:
             row["task_code_ratio_plan_cpu"] = median_ratio(per_step(TASK_CODE), per_step("fast"))
-        row["plan_fast_share_of_physics"] = row["plan_fast_steps_per_cpu_s"] / phys_cpu
+        plan_phys, _ = physics_rate(envs["fast"], plan_states["fast"])
+        row["plan_physics_steps_per_cpu_s"] = plan_phys
+        row["plan_fast_share_of_physics"] = row["plan_fast_steps_per_cpu_s"] / plan_phys
         row["plan_seeds"] = plan_seeds
         row["plan_max_qpos_deviation"] = max_dev
         row["plan_seeds_differing"] = sorted(set(differing))
@@ -212,8 +232,9 @@ def bench_task(
 def table(rows: dict) -> list[str]:
     lines = [
         "| task | atomic calls: robosuite / lean (steps/s) | ratio | plan calls: robosuite / "
-        "lean (steps/s) | ratio | physics limit (steps/s) | lean's share of it (atomic / "
-        "plan) | plan success robosuite / lean (seeds) | largest qpos deviation |",
+        "lean (steps/s) | ratio | physics limit (steps/s; atomic / plan states) | lean's "
+        "share of it (atomic / plan) | plan success robosuite / lean (seeds) | largest qpos "
+        "deviation |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     split = any("task_code_ratio_atomic_cpu" in r for r in rows.values())
@@ -240,10 +261,13 @@ def table(rows: dict) -> list[str]:
             else "-"
         )
         dev = f"{r['plan_max_qpos_deviation']:.1g}" if "plan_seeds" in r else "-"
+        phys = f"{r['physics_steps_per_cpu_s']:.0f}"
+        if "plan_physics_steps_per_cpu_s" in r:
+            phys += f" / {r['plan_physics_steps_per_cpu_s']:.0f}"
         lines.append(
             f"| {task} | {r['atomic_robosuite_steps_per_cpu_s']:.0f} / "
             f"{r['atomic_fast_steps_per_cpu_s']:.0f} | {r['atomic_ratio_cpu']:.2f}x | {plan} | "
-            f"{r['physics_steps_per_cpu_s']:.0f} | {share} | {success} | {dev} |"
+            f"{phys} | {share} | {success} | {dev} |"
         )
         if split:
             gain = [r.get(k) for k in ("task_code_ratio_atomic_cpu", "task_code_ratio_plan_cpu")]
