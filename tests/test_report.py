@@ -565,3 +565,21 @@ def test_report_paper_rows(tmp_path: Path) -> None:
     assert {"task": "Lift", "method": "atomic", "mean": 98.0, "std": 2.4, "n": 5} in doc["paper"]
     csv_text = (out / "report.csv").read_text()
     assert "paper_success_rate_pct,Lift,Atomic,98.0000,2.4000,5," in csv_text
+
+
+def test_health_names_a_seed_recorded_twice(tmp_path: Path) -> None:
+    """Two finished records of one (task, method, seed), as copied search rounds give,
+    would each count as a seed: the health section says so and names both folders."""
+    root = tmp_path / "runs"
+    make_run(root / "r7", "can", "PickPlaceCan", "maple", 100, success=0.0, curve=[1.0])
+    make_run(root / "r16", "can", "PickPlaceCan", "maple", 100, success=0.5, curve=[1.0])
+    make_run(root / "r16", "can", "PickPlaceCan", "maple", 0, success=0.5, curve=[1.0])
+    loaded, warnings = load_runs(root)
+    rep = build_report(loaded, root, warnings)
+    assert rep.success[("PickPlaceCan", "maple")].n == 3
+    lines = [h for h in rep.health if "finished runs" in h]
+    assert lines == [
+        "PickPlaceCan/maple seed 100: 2 finished runs (r16/can/maple/seed_100, "
+        "r7/can/maple/seed_100), each counted as a seed in the table; report a folder that "
+        "holds one of them"
+    ]

@@ -231,8 +231,9 @@ def compositionality(
 
 
 def health(runs: list[Run], root: Path, col: dict[str, str]) -> list[str]:
-    """Runs running, killed or failed, damaged logs, and missing seeds (against the sweep
-    manifest when there is one, else against the seeds other methods of the task have)."""
+    """Runs running, killed or failed, damaged logs, missing seeds (against the sweep
+    manifest when there is one, else against the seeds other methods of the task have),
+    and seeds recorded twice."""
     lines = [f"{r.label}: {issue}" for r in runs for issue in r.issues]
     manifest, err = load_manifest(root)
     if err:
@@ -263,7 +264,23 @@ def health(runs: list[Run], root: Path, col: dict[str, str]) -> list[str]:
                     f"{task}/{method}: no run folder for seed(s) {', '.join(map(str, lack))} "
                     "(other methods of this task have them)"
                 )
-    return lines
+    return lines + _repeated_seeds(runs, root, col)
+
+
+def _repeated_seeds(runs: list[Run], root: Path, col: dict[str, str]) -> list[str]:
+    """One line per (task, method, seed) with more than one final.json under the folder
+    (copied records, a run kept twice): the table would count each as a seed."""
+    same: dict[tuple[str, str, int], list[str]] = defaultdict(list)
+    for r in runs:
+        if r.final is not None:
+            where = r.path.relative_to(root) if r.path.is_relative_to(root) else r.path
+            same[(col[r.label], r.baseline, r.seed)].append(str(where))
+    return [
+        f"{task}/{method} seed {seed}: {len(paths)} finished runs ({', '.join(sorted(paths))}), "
+        "each counted as a seed in the table; report a folder that holds one of them"
+        for (task, method, seed), paths in sorted(same.items())
+        if len(paths) > 1
+    ]
 
 
 def build_report(
