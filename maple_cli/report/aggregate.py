@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from maple_cli.report.compositionality import f_comp
-from maple_cli.report.load import Run, cut_at, load_manifest
+from maple_cli.report.load import Run, load_manifest, solved_final_episodes
 from maple_cli.report.paper import PAPER_SUCCESS
 
 TASK_ORDER = [
@@ -98,18 +98,9 @@ def skill_rows(runs: list[Run], col: dict[str, str]) -> dict[tuple[str, str], li
     before it existed, are left out)."""
     out: dict[tuple[str, str], list[SkillRow]] = defaultdict(list)
     for r in sorted(runs, key=lambda r: r.seed):
-        f = r.final or {}
-        sk, st, ok = f.get("sketches"), f.get("call_steps"), f.get("successes")
-        if not (isinstance(sk, list) and isinstance(st, list) and isinstance(ok, list)):
-            continue
-        cuts = f.get("solved_calls")
-        cuts = cuts if isinstance(cuts, list) else [None] * len(sk)
-        for names, steps, solved, cut in zip(sk, st, ok, cuts, strict=False):
-            ok_row = solved is True and isinstance(names, list) and isinstance(steps, list)
-            if ok_row and len(names) == len(steps) and all(isinstance(n, int) for n in steps):
-                out[(col[r.label], r.baseline)].append(
-                    SkillRow(r.seed, [str(x) for x in cut_at(names, cut)], cut_at(steps, cut))
-                )
+        for names, steps in solved_final_episodes(r.final) or []:
+            if steps is not None:
+                out[(col[r.label], r.baseline)].append(SkillRow(r.seed, names, steps))
     return dict(out)
 
 

@@ -57,13 +57,10 @@ class Run:
         the paper's sketches are of trajectories that solved it), and where they came from:
         final.json's `solved_calls`, else the last evaluation in the MCAP logs; a record
         with neither keeps whole sketches and says so in the source."""
-        f = self.final or {}
-        sketches, successes, cuts = f.get("sketches"), f.get("successes"), f.get("solved_calls")
-        whole = None
-        if isinstance(sketches, list) and isinstance(successes, list):
-            if isinstance(cuts, list):
-                return _solved(sketches, successes, cuts), "final.json"
-            whole = _solved(sketches, successes, [None] * len(sketches))
+        solved = solved_final_episodes(self.final)
+        whole = None if solved is None else [names for names, _ in solved]
+        if whole is not None and isinstance((self.final or {}).get("solved_calls"), list):
+            return whole, "final.json"
         eps = [e for e in read_episodes(self.path, modes=("eval",)).episodes if "epoch" in e]
         eps = [e for e in eps if isinstance(e["epoch"], int) and isinstance(e.get("sketch"), list)]
         if not eps:  # no logs kept: final.json's whole sketches, said so
@@ -82,13 +79,25 @@ def cut_at(calls: list, solved_calls: object) -> list:
     return calls[:solved_calls] if ok else calls
 
 
-def _solved(sketches: list, successes: list, cuts: list) -> list[list[str]]:
-    """final.json's solved sketches, each cut after its solving call where `cuts` says."""
-    return [
-        [str(x) for x in cut_at(s, n)]
-        for s, ok, n in zip(sketches, successes, cuts, strict=False)
-        if ok is True and isinstance(s, list)
-    ]
+def solved_final_episodes(final: dict | None) -> list[tuple[list[str], list | None]] | None:
+    """final.json's solved evaluation episodes as (sketch, call_steps), each cut after its
+    solving call where `solved_calls` says; call_steps is None where the record has none
+    that fits the sketch (written before it existed). None: no sketches in the record."""
+    f = final or {}
+    sketches, successes = f.get("sketches"), f.get("successes")
+    if not (isinstance(sketches, list) and isinstance(successes, list)):
+        return None
+    steps, cuts = f.get("call_steps"), f.get("solved_calls")
+    steps = steps if isinstance(steps, list) else [None] * len(sketches)
+    cuts = cuts if isinstance(cuts, list) else [None] * len(sketches)
+    out = []
+    for names, ok, st, cut in zip(sketches, successes, steps, cuts, strict=False):
+        if ok is not True or not isinstance(names, list):
+            continue
+        fits = isinstance(st, list) and len(st) == len(names)
+        fits = fits and all(isinstance(n, int) and not isinstance(n, bool) for n in st)
+        out.append(([str(x) for x in cut_at(names, cut)], cut_at(st, cut) if fits else None))
+    return out
 
 
 def _solved_calls(run: Path, epoch: int) -> dict[int, int]:
