@@ -7,8 +7,10 @@ to round, so load from other processes on a shared machine falls on both):
 - `atomic`: rounds of random atomic calls (one control step per call: the layer's per-call
   work on every step, the worst case), the same parameters and seeded resets for both;
 - `plan`: the task's scripted plan (specs/plans/<task>.yaml) on seeds 0..N-1, once per loop
-  per seed: its calls are multi-step primitives, as a trained policy's mostly are. Success,
-  task reward and the qpos of every atomic step are compared between the loops;
+  per seed: its calls are multi-step primitives, as a trained policy's mostly are. Per
+  seed, success, episode length, task reward (within 1e-9 relative) and the qpos of every
+  atomic step are compared between the loops: the seeds whose success differs, those whose
+  length or reward differs, the largest qpos deviation;
 - `physics`: the raw limit, `n_substeps x (mj_step1 + mj_step2)` per control step, timed
   from the states the lean loop passed through (mj_setState, then the substeps with the
   controls recorded there): no controller at all. Atomic calls and plan calls each get
@@ -20,11 +22,13 @@ the median over rounds of (robosuite time / lean time) for the same work. Writes
 bench/results/env_speed.{json,md}.
 
     .venv/bin/python bench/env_speed.py [--tasks lift ...] [--rounds 5] [--calls 60]
-        [--plan-seeds 20] [--task-code] [--out STEM]
+        [--plan-seeds 20] [--task-code] [--exact] [--out STEM]
 
-`--task-code` adds a third variant, the lean loop with robosuite's own task code
+`--task-code` adds a variant, the lean loop with robosuite's own task code
 (`lean_task_code` off), and a column with the lean task code's own gain
-(maple_cli/envs/lean_task.py); its plan states are compared with robosuite's loop's too.
+(maple_cli/envs/lean_task.py); `--exact` adds the lean loop with robosuite's own OSC maths
+(`task.control_loop: exact`, bit-identical) and a column with the fast (Cholesky) kernel's
+gain over it. Their plan states are compared with robosuite's loop's too, per variant.
 """
 
 from __future__ import annotations
@@ -51,6 +55,13 @@ LOOPS = ("robosuite", "fast")
 TASK_CODE = "fast_robosuite_task_code"
 """--task-code: the lean loop with robosuite's own task code (`lean_task_code` off), to
 show what maple_cli.envs.lean_task adds on its own."""
+
+
+GAINS = {
+    TASK_CODE: ("task_code", "lean task code's gain"),
+    "exact": ("exact", "Cholesky OSC's gain over the exact kernel"),
+}
+"""Extra variants: (key prefix in the JSON, table column); each is timed against `fast`."""
 
 
 def build(task: str, loop: str):
@@ -151,6 +162,14 @@ def plan_episode(
     return c, out, np.array(trace)
 
 
+def same_outcome(a: dict, b: dict) -> bool:
+    """The same success and length, and the task reward within 1e-9 relative (the fast
+    kernel's 1e-14 torque differences reach the reward's last digits)."""
+    return (a["success"], a["steps"]) == (b["success"], b["steps"]) and bool(
+        np.isclose(a["task_reward"], b["task_reward"], rtol=1e-9, atol=1e-12)
+    )
+
+
 def median_ratio(slow: list[float], fast: list[float]) -> float:
     return statistics.median(s / f for s, f in zip(slow, fast, strict=True))
 
@@ -187,7 +206,9 @@ def bench_task(
     pcpu = {loop: [] for loop in loops}
     psteps = {loop: 0 for loop in loops}
     outcome = {loop: [] for loop in loops}
-    max_dev, differing = 0.0, []
+    max_dev = {loop: 0.0 for loop in loops[1:]}
+    differing: dict[str, list[int]] = {loop: [] for loop in loops[1:]}
+    success_differing: dict[str, list[int]] = {loop: [] for loop in loops[1:]}
     plan_states: dict[str, list] = {loop: [] for loop in loops}  # recorded on all: same cost
     for seed in range(plan_seeds):
         traces = {}
@@ -200,12 +221,17 @@ def bench_task(
         a = traces["robosuite"]
         for other in loops[1:]:
             b = traces[other]
-            if outcome["robosuite"][-1] != outcome[other][-1] or a.shape != b.shape:
-                differing.append(seed)
+            if not same_outcome(outcome["robosuite"][-1], outcome[other][-1]) or (
+                a.shape != b.shape
+            ):
+                differing[other].append(seed)
+            if outcome["robosuite"][-1]["success"] != outcome[other][-1]["success"]:
+                success_differing[other].append(seed)
             if a.shape == b.shape and a.size:
-                max_dev = max(max_dev, float(np.max(np.abs(a - b))))
-    if TASK_CODE in loops:
-        row["task_code_ratio_atomic_cpu"] = median_ratio(cpu[TASK_CODE], cpu["fast"])
+                max_dev[other] = max(max_dev[other], float(np.max(np.abs(a - b))))
+    for loop, (key, _) in GAINS.items():
+        if loop in loops:
+            row[f"{key}_ratio_atomic_cpu"] = median_ratio(cpu[loop], cpu["fast"])
     if plan_seeds:
         for loop in loops:
             row[f"plan_{loop}_steps_per_cpu_s"] = psteps[loop] / sum(pcpu[loop])
@@ -216,14 +242,20 @@ def bench_task(
             return [t / o["steps"] for t, o in zip(pcpu[loop], outcome[loop], strict=True)]
 
         row["plan_ratio_cpu"] = median_ratio(per_step("robosuite"), per_step("fast"))
-        if TASK_CODE in loops:
-            row["task_code_ratio_plan_cpu"] = median_ratio(per_step(TASK_CODE), per_step("fast"))
+        for loop, (key, _) in GAINS.items():
+            if loop in loops:
+                row[f"{key}_ratio_plan_cpu"] = median_ratio(per_step(loop), per_step("fast"))
         plan_phys, _ = physics_rate(envs["fast"], plan_states["fast"])
         row["plan_physics_steps_per_cpu_s"] = plan_phys
         row["plan_fast_share_of_physics"] = row["plan_fast_steps_per_cpu_s"] / plan_phys
         row["plan_seeds"] = plan_seeds
-        row["plan_max_qpos_deviation"] = max_dev
-        row["plan_seeds_differing"] = sorted(set(differing))
+        row["plan_max_qpos_deviation"] = max_dev["fast"]
+        row["plan_seeds_differing"] = differing["fast"]
+        row["plan_seeds_success_differing"] = success_differing["fast"]
+        for loop in loops[2:]:
+            row[f"plan_max_qpos_deviation_{loop}"] = max_dev[loop]
+            row[f"plan_seeds_differing_{loop}"] = differing[loop]
+            row[f"plan_seeds_success_differing_{loop}"] = success_differing[loop]
     for env in envs.values():
         env.close()
     return row
@@ -237,9 +269,13 @@ def table(rows: dict) -> list[str]:
         "deviation |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
-    split = any("task_code_ratio_atomic_cpu" in r for r in rows.values())
-    if split:
-        lines[0] += " lean task code's gain (atomic / plan) |"
+    gains = [
+        (key, title)
+        for key, title in GAINS.values()
+        if any(f"{key}_ratio_atomic_cpu" in r for r in rows.values())
+    ]
+    for _, title in gains:
+        lines[0] += f" {title} (atomic / plan) |"
         lines[1] += "---|"
     for task in TASKS:
         if task not in rows:
@@ -254,12 +290,20 @@ def table(rows: dict) -> list[str]:
         share = f"{r['atomic_fast_share_of_physics']:.0%}"
         if "plan_fast_share_of_physics" in r:
             share += f" / {r['plan_fast_share_of_physics']:.0%}"
-        success = (
-            f"{r['plan_robosuite_success']:.0%} / {r['plan_fast_success']:.0%} "
-            f"({r['plan_seeds']}; differing: {r['plan_seeds_differing'] or 'none'})"
-            if "plan_seeds" in r
-            else "-"
-        )
+        success = "-"
+        if "plan_seeds" in r:
+            head = (
+                f"{r['plan_robosuite_success']:.0%} / {r['plan_fast_success']:.0%} "
+                f"({r['plan_seeds']}; "
+            )
+            if "plan_seeds_success_differing" in r:
+                tail = (
+                    f"success differs: {r['plan_seeds_success_differing'] or 'none'}; "
+                    f"length or reward: {len(r['plan_seeds_differing'])})"
+                )
+            else:  # older records compared whole outcomes only
+                tail = f"differing: {r['plan_seeds_differing'] or 'none'})"
+            success = head + tail
         dev = f"{r['plan_max_qpos_deviation']:.1g}" if "plan_seeds" in r else "-"
         phys = f"{r['physics_steps_per_cpu_s']:.0f}"
         if "plan_physics_steps_per_cpu_s" in r:
@@ -269,8 +313,8 @@ def table(rows: dict) -> list[str]:
             f"{r['atomic_fast_steps_per_cpu_s']:.0f} | {r['atomic_ratio_cpu']:.2f}x | {plan} | "
             f"{phys} | {share} | {success} | {dev} |"
         )
-        if split:
-            gain = [r.get(k) for k in ("task_code_ratio_atomic_cpu", "task_code_ratio_plan_cpu")]
+        for key, _ in gains:
+            gain = [r.get(f"{key}_ratio_{kind}_cpu") for kind in ("atomic", "plan")]
             lines[-1] += " " + " / ".join("-" if g is None else f"{g:.2f}x" for g in gain) + " |"
     return lines
 
@@ -287,8 +331,13 @@ def main() -> None:
         action="store_true",
         help="also time the lean loop with robosuite's own task code (lean_task_code off)",
     )
+    ap.add_argument(
+        "--exact",
+        action="store_true",
+        help="also time the lean loop with robosuite's own OSC maths (control_loop: exact)",
+    )
     args = ap.parse_args()
-    loops = (*LOOPS, TASK_CODE) if args.task_code else LOOPS
+    loops = (*LOOPS, *([TASK_CODE] if args.task_code else []), *(["exact"] if args.exact else []))
     out = ROOT / "bench/results"
     out.mkdir(parents=True, exist_ok=True)
     path = out / f"{args.out}.json"
@@ -310,6 +359,7 @@ def main() -> None:
                     f"--calls {args.calls}",
                     f"--plan-seeds {args.plan_seeds}",
                     *(["--task-code"] if args.task_code else []),
+                    *(["--exact"] if args.exact else []),
                 ]
             ),  # fmt: skip
         }

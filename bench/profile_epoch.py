@@ -12,7 +12,7 @@ The profiler's clock is CPU time of this process (load from other processes is n
 counted); cProfile inflates Python-heavy code more than C, so read shares, not speeds.
 Writes bench/results/profile_epoch.{json,md}.
 
-    .venv/bin/python bench/profile_epoch.py [--loop fast|robosuite] [--epochs 3]
+    .venv/bin/python bench/profile_epoch.py [--loop fast|exact|robosuite] [--epochs 3]
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ def tot(stats: pstats.Stats, file_part: str, name: str) -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--loop", choices=["fast", "robosuite"], default="fast")
+    ap.add_argument("--loop", choices=["fast", "exact", "robosuite"], default="fast")
     ap.add_argument("--epochs", type=int, default=3)
     ap.add_argument("--warmup", type=int, default=600)
     args = ap.parse_args()
@@ -89,11 +89,13 @@ def main() -> None:
     }
     warm = warmup_share * warm_frac
     episodes = cum(st, r, "_episode")
+    video = cum(st, "maple_cli/logging/video.py", "grab")  # the final evaluation's film
     inside = {
         "policy (agent.act)": cum(st, "maple_cli/agents/sac.py", "act"),
         "episode logging (MCAP)": cum(st, "maple_cli/logging/mcap_log.py", "log_call")
         + cum(st, "maple_cli/logging/mcap_log.py", "log_episode"),
-        "primitive layer (PrimitiveEnv.step minus the control step)": 0.0,
+        "primitive layer (PrimitiveEnv.step minus the control step and video)": 0.0,
+        "final evaluation's video (once per run; MuJoCo's renderer)": video,
         "controller: OSC substeps (lean kernel or robosuite's stack)": 0.0,
         "controller: policy substep (lean policy_control)": 0.0,
         "physics (mj_step1 + mj_step2 + mj_step + mj_forward)": sum(
@@ -111,12 +113,13 @@ def main() -> None:
     env_step = cum(st, "maple_cli/envs/pamdp.py", "step")
     control_step = (
         cum(st, "maple_cli/envs/lean_loop.py", "step")
-        if args.loop == "fast"
+        if args.loop != "robosuite"
         else cum(st, "robosuite/environments/base.py", "step")
     )
-    inside["primitive layer (PrimitiveEnv.step minus the control step)"] = env_step - control_step
+    layer = env_step - control_step - video
+    inside["primitive layer (PrimitiveEnv.step minus the control step and video)"] = layer
     policy_control = cum(st, "robosuite/robots/fixed_base_robot.py", "control")
-    if args.loop == "fast":
+    if args.loop != "robosuite":
         inside["controller: OSC substeps (lean kernel or robosuite's stack)"] = cum(
             st, "maple_cli/envs/lean_loop.py", "arm_torques"
         )
@@ -162,7 +165,7 @@ def main() -> None:
     for k, v in inside.items():
         lines.append(f"| {k} | {v / episodes:.0%} |")
     out = ROOT / "bench/results"
-    stem = "profile_epoch" if args.loop == "fast" else "profile_epoch_robosuite"
+    stem = "profile_epoch" if args.loop == "fast" else f"profile_epoch_{args.loop}"
     (out / f"{stem}.json").write_text(json.dumps(result, indent=2) + "\n")
     (out / f"{stem}.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))

@@ -6,20 +6,24 @@ what cannot change inside the step: action limits, site ids, four fresh Jacobian
 nv x nv mass matrix per controller (the gripper's controller builds one too and never uses
 it). That stack is about 80% of a control step; physics is about 13%.
 
-`LeanLoop.step(action)` does what `MujocoEnv.step` does, in the same order and with the same
-floating-point operations, so the state trajectory is robosuite's, bit for bit:
+`LeanLoop.step(action)` does what `MujocoEnv.step` does, in the same order. With
+`exact=True` (`task.control_loop: exact`) it does so with the same floating-point
+operations, so the state trajectory is robosuite's, bit for bit; by default (`fast`) the
+OSC's matrix inverses are Cholesky solves, 4x cheaper, whose torques agree with robosuite's
+to ~1e-14 from the same state (contact-rich episodes can let such differences grow, as any
+change of BLAS would: tests/test_lean_loop.py measures both):
 
 - substep 0 (the policy step) is `FixedBaseRobot.control(action, policy_step=True)`: the
-  OSC goal and torques here (`policy_control`, including robosuite's skipped `update()` on
-  the first step after a reset), the gripper's `format_action` (it integrates the grip
-  state) and controller, and the proprioceptive histories some tasks read (Wipe's force and
-  acceleration terms) as robosuite's own code and lines;
+  OSC goal and torques here (`policy_control`, robosuite's own maths, including its skipped
+  `update()` on the first step after a reset), the gripper's `format_action` (it integrates
+  the grip state) and controller, and the proprioceptive histories some tasks read (Wipe's
+  force and acceleration terms) as robosuite's own code and lines;
 - substeps 1..49 compute the arm torques in one compiled call: OSC_POSE with absolute world
-  goals (`torques = J^T Lambda (kp e - kd v) + bias + nullspace`, with robosuite's own
-  jitted `orientation_error`, `opspace_matrices` and `nullspace_torques`), clipped to the
-  actuators' ranges, from preallocated arrays. The gripper's actuator command is constant
-  within a control step (robosuite recomputes the same value every substep) and stays in
-  `data.ctrl`;
+  goals (`torques = J^T Lambda (kp e - kd v) + bias + nullspace`: robosuite's own jitted
+  `orientation_error`, `opspace_matrices` and `nullspace_torques` when exact, else
+  `_osc_solve`), clipped to the actuators' ranges, from preallocated arrays. The gripper's
+  actuator command is constant within a control step (robosuite recomputes the same value
+  every substep) and stays in `data.ctrl`;
 - observables are sampled on robosuite's schedule (one timer shared by observables that have
   the same rate and no delay), then the reward, `_post_action` and the observation dict are
   robosuite's (a task may carry an exact, faster version of its per-step code, which
@@ -41,6 +45,8 @@ a task of one's own that reads `controller.ref_pos` in its reward would see the 
 """
 
 from __future__ import annotations
+
+import inspect
 
 import mujoco
 import numba
@@ -120,16 +126,100 @@ def _arm_state(jacp, jacr, full_m, dof_ids, qpos_ids, qpos, qvel, qfrc_bias):
     )
 
 
+_JOINT_KP = float(inspect.signature(nullspace_torques.py_func).parameters["joint_kp"].default)
+"""The nullspace posture gain robosuite's OSC uses (it calls `nullspace_torques` with its
+default)."""
+
+_PIVOT_FLOOR = 1e-10
+"""A Cholesky pivot below this fraction of its diagonal entry means a matrix conditioned
+worse than ~1e10 (an arm at a kinematic singularity), where robosuite's pseudo-inverses
+and a plain inverse part ways: the substep falls back to robosuite's own maths."""
+
+
+@numba.njit(cache=True)
+def _cholesky_solve(a, b) -> bool:
+    """Solve a x = b for the symmetric positive definite a (n x n), b (n x m) overwritten
+    with x; False (b undefined) if a pivot falls below `_PIVOT_FLOOR`. Loops, not LAPACK: at
+    n <= 7 numba's LAPACK wrappers cost more than the arithmetic."""
+    n, m = b.shape
+    lower = np.zeros((n, n))
+    for j in range(n):
+        s = a[j, j]
+        for k in range(j):
+            s -= lower[j, k] * lower[j, k]
+        if not s > _PIVOT_FLOOR * a[j, j]:
+            return False
+        d = np.sqrt(s)
+        lower[j, j] = d
+        for i in range(j + 1, n):
+            s = a[i, j]
+            for k in range(j):
+                s -= lower[i, k] * lower[j, k]
+            lower[i, j] = s / d
+    for c in range(m):
+        for i in range(n):  # forward: lower y = b
+            s = b[i, c]
+            for k in range(i):
+                s -= lower[i, k] * b[k, c]
+            b[i, c] = s / lower[i, i]
+        for i in range(n - 1, -1, -1):  # back: lower^T x = y
+            s = b[i, c]
+            for k in range(i + 1, n):
+                s -= lower[k, i] * b[k, c]
+            b[i, c] = s / lower[i, i]
+    return True
+
+
+@numba.njit(cache=True)
+def _osc_solve(
+    mass, j_full, ref_pos, ref_ori, ref_pos_vel, ref_ori_vel, bias, joint_pos, joint_vel,
+    goal_pos, goal_ori, kp, kd, initial_joint, uncouple, torques,
+):  # fmt: skip
+    """`_osc_core`'s torques (fixed base: the base velocity is zero) with Cholesky solves in
+    place of robosuite's inverse and three SVD pseudo-inverses, and the nullspace projection
+    applied to the posture torque (`N^T p = p - J^T Lambda J M^-1 p`) instead of built as a
+    matrix. The same quantities, 4x cheaper; the torques agree with robosuite's to ~1e-14
+    relative (tests/test_lean_loop.py), not bit for bit. Writes `torques`; False where a
+    matrix is too ill-conditioned to trust the solves (see `_PIVOT_FLOOR`)."""
+    ori_err = orientation_error(goal_ori, ref_ori)
+    desired = np.empty((6, 1))
+    for i in range(3):
+        desired[i, 0] = (goal_pos[i] - ref_pos[i]) * kp[i] + (-ref_pos_vel[i]) * kd[i]
+        desired[3 + i, 0] = ori_err[i] * kp[3 + i] + (-ref_ori_vel[i]) * kd[3 + i]
+    m_inv_jt = np.ascontiguousarray(j_full.T)  # becomes M^-1 J^T (n x 6)
+    if not _cholesky_solve(mass, m_inv_jt):
+        return False
+    lambda_inv = np.dot(j_full, m_inv_jt)  # J M^-1 J^T (6 x 6); its blocks are Jx's and Jr's
+    wrench = desired.copy()
+    if uncouple:
+        ok = _cholesky_solve(lambda_inv[:3, :3].copy(), wrench[:3])
+        ok = ok and _cholesky_solve(lambda_inv[3:, 3:].copy(), wrench[3:])
+    else:
+        ok = _cholesky_solve(lambda_inv.copy(), wrench)
+    joint_kv = np.sqrt(_JOINT_KP) * 2
+    # mass is symmetric and Fortran-ordered (see _arm_state): mass.T is the C-ordered view
+    posture = np.dot(mass.T, _JOINT_KP * (initial_joint - joint_pos) - joint_kv * joint_vel)
+    projected = np.dot(posture, m_inv_jt).reshape((6, 1))  # J M^-1 p
+    ok = ok and _cholesky_solve(lambda_inv, projected)  # Lambda J M^-1 p
+    if not ok:
+        return False
+    torques[:] = np.dot(wrench.reshape(6), j_full) + bias
+    torques += posture - np.dot(projected.reshape(6), j_full)
+    return True
+
+
 @numba.njit(cache=True)
 def _osc_torques(work, ids, params, qpos, qvel, qfrc_bias, site_pos, site_mat):
-    """One OSC substep from MuJoCo's arrays: `_arm_state`, `_osc_core` and `robot.control`'s
-    clipping to the actuators' ranges, in one compiled call. Few arguments on purpose: a
-    numba call costs about 0.5 us per argument, and this runs 49 times a control step.
+    """One OSC substep from MuJoCo's arrays: `_arm_state`, `_osc_solve` (or, where it
+    declines, robosuite's maths in `_osc_core`) and `robot.control`'s clipping to the
+    actuators' ranges, in one compiled call. Few arguments on purpose: a numba call costs
+    about 0.5 us per argument, and this runs 49 times a control step.
 
     work: the site's Jacobians (3 x nv each) and the full mass matrix (nv x nv), flat, as
     mj_jacSite and mj_fullM wrote them; ids: the arm's dof ids then its qpos ids; params:
     goal position (3), goal orientation (3 x 3), kp (6), kd (6), nullspace posture (n),
-    uncoupling flag (1), torque limits low (n) and high (n), set once per control step."""
+    uncoupling flag (1), exact flag (1: robosuite's maths always), torque limits low (n)
+    and high (n), set once per control step."""
     nv = qvel.shape[0]
     jacp = work[: 3 * nv].reshape((3, nv))
     jacr = work[3 * nv : 6 * nv].reshape((3, nv))
@@ -142,13 +232,18 @@ def _osc_torques(work, ids, params, qpos, qvel, qfrc_bias, site_pos, site_mat):
     goal_pos, goal_ori = params[0:3], params[3:12].reshape((3, 3))
     kp, kd = params[12:18], params[18:24]
     initial_joint = params[24 : 24 + n]
-    uncouple = params[24 + n] != 0.0
-    low, high = params[25 + n : 25 + 2 * n], params[25 + 2 * n : 25 + 3 * n]
-    zero = np.zeros(3)
-    torques = _osc_core(
-        mass, j_full, j_pos, j_ori, site_pos, site_mat, pos_vel, ori_vel, zero, zero, bias,
-        joint_pos, joint_vel, goal_pos, goal_ori, kp, kd, initial_joint, uncouple,
-    )  # fmt: skip
+    uncouple, exact = params[24 + n] != 0.0, params[25 + n] != 0.0
+    low, high = params[26 + n : 26 + 2 * n], params[26 + 2 * n : 26 + 3 * n]
+    torques = np.empty(n)
+    if exact or not _osc_solve(
+        mass, j_full, site_pos, site_mat, pos_vel, ori_vel, bias, joint_pos, joint_vel,
+        goal_pos, goal_ori, kp, kd, initial_joint, uncouple, torques,
+    ):  # fmt: skip
+        zero = np.zeros(3)
+        torques = _osc_core(
+            mass, j_full, j_pos, j_ori, site_pos, site_mat, pos_vel, ori_vel, zero, zero,
+            bias, joint_pos, joint_vel, goal_pos, goal_ori, kp, kd, initial_joint, uncouple,
+        )  # fmt: skip
     return np.minimum(np.maximum(torques, low), high)
 
 
@@ -197,8 +292,11 @@ class LeanLoopUnsupported(ValueError):
 class LeanLoop:
     """`env.step` for one robosuite ManipulationEnv with a single fixed-base arm on OSC_POSE."""
 
-    def __init__(self, env) -> None:
+    def __init__(self, env, exact: bool = False) -> None:
         self.env = env
+        self.exact = exact
+        """True: robosuite's own OSC maths in every substep (bit-identical states); False:
+        `_osc_solve`'s Cholesky solves (torques within ~1e-14, 4x cheaper)."""
         check_supported(env)
         self._bind()
 
@@ -220,14 +318,26 @@ class LeanLoop:
         self.ids = np.asarray([*arm.qvel_index, *arm.qpos_index], dtype=np.int64)
         self.act_ids = np.asarray(robot._ref_actuators_indexes_dict["right"], dtype=np.int64)
         ctrlrange = m.actuator_ctrlrange[robot._ref_actuators_indexes_dict["right"]]
-        self.params = np.zeros(25 + 3 * n)
-        self.params[25 + n : 25 + 2 * n] = ctrlrange[:, 0]
-        self.params[25 + 2 * n :] = ctrlrange[:, 1]
+        self.params = np.zeros(26 + 3 * n)
+        self.params[25 + n] = float(self.exact)
+        self.params[26 + n : 26 + 2 * n] = ctrlrange[:, 0]
+        self.params[26 + 2 * n :] = ctrlrange[:, 1]
         nv = m.nv
         self.work = np.zeros(6 * nv + nv * nv)
         self.jacp = self.work[: 3 * nv].reshape(3, nv)
         self.jacr = self.work[3 * nv : 6 * nv].reshape(3, nv)
         self.full_m = self.work[6 * nv :].reshape(nv, nv)
+        d = self.data
+        # the kernel's arguments as views of this MjData's arrays, made once per binding
+        # (attribute access and row indexing cost ~1 us each, 49 times a control step)
+        self._kernel_args = (
+            self.work, self.ids, self.params, d.qpos, d.qvel, d.qfrc_bias,
+            d.site_xpos[self.site], d.site_xmat[self.site].reshape(3, 3),
+        )  # fmt: skip
+        lo, k = int(self.act_ids[0]), len(self.act_ids)
+        contiguous = np.array_equal(self.act_ids, np.arange(lo, lo + k))
+        self._arm_ctrl = d.ctrl[lo : lo + k] if contiguous else None
+        """The arm's actuators' slice of data.ctrl (a view), where their ids are a range."""
         self._bind_observables()
 
     def _bind_observables(self) -> None:
@@ -332,10 +442,7 @@ class LeanLoop:
         m, d = self.model, self.data
         mujoco.mj_jacSite(m, d, self.jacp, self.jacr, self.site)
         mujoco.mj_fullM(m, self.full_m, d.qM)
-        return _osc_torques(
-            self.work, self.ids, self.params, d.qpos, d.qvel, d.qfrc_bias,
-            d.site_xpos[self.site], d.site_xmat[self.site].reshape(3, 3),
-        )  # fmt: skip
+        return _osc_torques(*self._kernel_args)
 
     def _sample_all(self, obs: list) -> None:
         """Each observable's `update` sampling branch (its sensor, corrupter and filter)."""
@@ -355,7 +462,7 @@ class LeanLoop:
         env.timestep += 1
         lite = env.lite_physics
         arm_lite = self.arm.lite_physics
-        act_ids = self.act_ids
+        act_ids, arm_ctrl = self.act_ids, self._arm_ctrl
         obs = self.observables
         if obs is not None:
             # robosuite's Observable.update timer, run once for all (the same floats every
@@ -374,7 +481,10 @@ class LeanLoop:
             else:
                 if not arm_lite:
                     mujoco.mj_forward(m, d)  # robosuite's controller update forwards itself
-                d.ctrl[act_ids] = self.arm_torques()
+                if arm_ctrl is not None:
+                    arm_ctrl[:] = self.arm_torques()
+                else:
+                    d.ctrl[act_ids] = self.arm_torques()
             if lite:
                 mujoco.mj_step2(m, d)
             else:

@@ -38,13 +38,14 @@ class PrimitiveEnv:
             np.asarray(ws.position_limits.high),
         )
         self._lean: LeanLoop | None = None
-        if spec.task.control_loop == "fast":
+        loop = spec.task.control_loop
+        if loop != "robosuite":
             try:
-                self._lean = LeanLoop(env)
+                self._lean = LeanLoop(env, exact=loop == "exact")
             except LeanLoopUnsupported as e:
                 raise SpecError(
                     [
-                        f"task.control_loop: fast cannot drive {spec.task.env} ({e}); "
+                        f"task.control_loop: {loop} cannot drive {spec.task.env} ({e}); "
                         "set task.control_loop: robosuite"
                     ]
                 ) from None

@@ -111,10 +111,12 @@ class TaskSpec(Strict):
     (Door, Wipe), orientation held at its initial value."""
     control_freq: int = Field(10, gt=0, le=MAX_CONTROL_FREQ)
     """Control steps per simulated second (reference: 10 Hz)."""
-    control_loop: Literal["fast", "robosuite"] = "fast"
-    """fast: maple's lean substep loop (the same OSC_POSE and gripper torques as robosuite
-    1.5.2, computed with direct MuJoCo calls; same physics); robosuite: robosuite's own
-    per-substep controller stack, to compare against."""
+    control_loop: Literal["fast", "exact", "robosuite"] = "fast"
+    """fast: maple's lean substep loop (robosuite 1.5.2's OSC_POSE and gripper torques,
+    computed with direct MuJoCo calls and Cholesky solves: within ~1e-14 of robosuite's;
+    same physics); exact: the same loop with robosuite's own OSC maths (bit-identical
+    states, 1.1-1.5x slower); robosuite: robosuite's own per-substep controller stack, to
+    compare against."""
     horizon: int = Field(150, gt=0, le=MAX_HORIZON)
     """Episode budget in atomic steps (paper: 150, Wipe 300)."""
     reward_scale: float = Field(5.0, gt=0, le=MAX_FACTOR)
