@@ -143,20 +143,24 @@ def test_gains_and_coupling_are_read_from_robosuites_controller() -> None:
 
 
 def test_random_atomic_actions_keep_states_together(loops, monkeypatch) -> None:
-    """200 random atomic calls (with a reset where the budget runs out) under robosuite's
-    loop and the exact lean loop: the commands of every substep (the policy substep's
-    included), and every call's qpos, qvel, observation vector, reward and success are the
-    same, bit for bit (stricter than the 1e-9 asked)."""
+    """200 random atomic calls (with a reset where the budget runs out), the three loops in
+    lockstep. Exact against robosuite's: the commands of every substep (the policy
+    substep's included), and every call's qpos, qvel, observation vector, reward and
+    success, bit for bit (stricter than the 1e-9 asked). Fast against robosuite's: qpos and
+    qvel within 1e-9 at every call (measured: <= 1e-12), rewards within 1e-9 relative, the
+    same success and episode ends."""
     task, envs = loops
-    a, b = envs["robosuite"], envs["exact"]
+    a, b, c = envs["robosuite"], envs["exact"], envs["fast"]
     ctrl_a, ctrl_b = [], []
     sim = a.env.sim  # robosuite's loop calls sim.step2: record data.ctrl just before it
     monkeypatch.setattr(
         sim, "step2", lambda real=sim.step2: (ctrl_a.append(sim.data.ctrl.copy()), real())[1]
     )
+    exact_data = b.env.sim.data._data
 
-    def step2(m, d) -> None:  # the lean loop calls mujoco.mj_step2 itself
-        ctrl_b.append(np.array(d.ctrl))
+    def step2(m, d) -> None:  # the lean loops call mujoco.mj_step2 themselves
+        if d is exact_data:
+            ctrl_b.append(np.array(d.ctrl))
         mujoco.mj_step2(m, d)
 
     used = ("mj_step1", "mj_step2", "mj_step", "mj_forward", "mj_jacSite", "mj_fullM")
@@ -164,41 +168,24 @@ def test_random_atomic_actions_keep_states_together(loops, monkeypatch) -> None:
     spy.mj_step2 = step2
     monkeypatch.setattr(lean_loop, "mujoco", spy)
     rng = np.random.default_rng(0)
-    oa, ob = a.reset(7), b.reset(7)
+    oa, ob, _ = a.reset(7), b.reset(7), c.reset(7)
     np.testing.assert_array_equal(oa, ob)
     for k in range(RANDOM_CALLS):
         params = rng.uniform(-1, 1, a.max_param_dim)
-        ra, rb = a.step(0, params), b.step(0, params)
-        da, db = a.env.sim.data, b.env.sim.data
+        ra, rb, rc = a.step(0, params), b.step(0, params), c.step(0, params)
+        da, db, dc = a.env.sim.data, b.env.sim.data, c.env.sim.data
         np.testing.assert_array_equal(da.qpos, db.qpos, err_msg=f"{task} call {k}")
         np.testing.assert_array_equal(da.qvel, db.qvel)
         np.testing.assert_array_equal(ra[0], rb[0])
         assert (ra[1], ra[3]["task_success"]) == (rb[1], rb[3]["task_success"])
+        np.testing.assert_allclose(dc.qpos, da.qpos, rtol=0, atol=1e-9, err_msg=f"{task} {k}")
+        np.testing.assert_allclose(dc.qvel, da.qvel, rtol=0, atol=1e-9, err_msg=f"{task} {k}")
+        assert rc[1] == pytest.approx(ra[1], rel=1e-9, abs=1e-12)
+        assert (ra[2], ra[3]["task_success"]) == (rc[2], rc[3]["task_success"])
         if ra[2]:
-            a.reset(100 + k), b.reset(100 + k)
+            a.reset(100 + k), b.reset(100 + k), c.reset(100 + k)
     assert len(ctrl_a) == len(ctrl_b) == RANDOM_CALLS * LeanLoop(b.env).n_substeps
     np.testing.assert_array_equal(np.array(ctrl_a), np.array(ctrl_b))
-
-
-def test_fast_loop_keeps_random_atomic_states_within_tolerance(loops) -> None:
-    """The same 200 random atomic calls under robosuite's loop and the fast one: qpos and
-    qvel within 1e-9 at every call (measured: <= 1e-12), rewards within 1e-9 relative,
-    the same success."""
-    task, envs = loops
-    a, b = envs["robosuite"], envs["fast"]
-    rng = np.random.default_rng(0)
-    a.reset(7), b.reset(7)
-    for k in range(RANDOM_CALLS):
-        params = rng.uniform(-1, 1, a.max_param_dim)
-        ra, rb = a.step(0, params), b.step(0, params)
-        da, db = a.env.sim.data, b.env.sim.data
-        np.testing.assert_allclose(db.qpos, da.qpos, rtol=0, atol=1e-9, err_msg=f"{task} {k}")
-        np.testing.assert_allclose(db.qvel, da.qvel, rtol=0, atol=1e-9, err_msg=f"{task} {k}")
-        assert rb[1] == pytest.approx(ra[1], rel=1e-9, abs=1e-12)
-        assert ra[3]["task_success"] == rb[3]["task_success"]
-        assert ra[2] == rb[2]
-        if ra[2]:
-            a.reset(100 + k), b.reset(100 + k)
 
 
 def plan_trace(env, task: str):
@@ -214,19 +201,20 @@ def plan_trace(env, task: str):
     return np.array(trace), res
 
 
-@pytest.mark.parametrize("lean", ["exact", "fast"])
-def test_scripted_plan_episode_is_the_same(loops, lean) -> None:
-    """A scripted plan's episode (seed 0): the same calls and outcome; under the exact loop
-    the same states and reward bit for bit. (The fast loop's states stay within ~1e-13 on
-    seven tasks; Cleanup's pushed objects let 1e-14 grow to centimetres by the episode's end
-    with the same success: the benchmark reports the largest deviation.)"""
+def test_scripted_plan_episode_is_the_same(loops) -> None:
+    """A scripted plan's episode (seed 0): the same calls and outcome under all three loops;
+    under the exact loop the same states and reward bit for bit. (The fast loop's states
+    stay within ~1e-13 of robosuite's on six tasks and 3e-8 on Stack; Cleanup's pushed
+    objects let 1e-14 grow to centimetres by the episode's end with the same success, as a
+    1e-14 nudge to robosuite's own start does: bench/plan_sensitivity.py.)"""
     task, envs = loops
     qa, res_a = plan_trace(envs["robosuite"], task)
-    qb, res_b = plan_trace(envs[lean], task)
-    assert (res_a.success, res_a.sketch) == (res_b.success, res_b.sketch)
-    if lean == "exact":
-        np.testing.assert_array_equal(qa, qb)
-        assert res_a.task_reward == res_b.task_reward
+    for lean in ("exact", "fast"):
+        qb, res_b = plan_trace(envs[lean], task)
+        assert (res_a.success, res_a.sketch) == (res_b.success, res_b.sketch), lean
+        if lean == "exact":
+            np.testing.assert_array_equal(qa, qb)
+            assert res_a.task_reward == res_b.task_reward
 
 
 def test_unsupported_controller_is_refused() -> None:
