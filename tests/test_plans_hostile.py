@@ -163,8 +163,13 @@ def test_a_vanished_point_ends_the_steps_repeats(tmp_path: Path, lift, monkeypat
 
 
 @pytest.mark.timeout(60)
-def test_rollout_exits_2_on_an_error_inside_an_episode(tmp_path: Path, lift) -> None:
-    expr = away_from_start(lift, "xy(cube, 0.95 + 0 * sqrt(0.03 - norm(eef - START)))")
+def test_rollout_exits_2_on_an_error_inside_an_episode(tmp_path: Path) -> None:
+    """The CLI checks the plan on the state its env was built in, an unseeded reset (up to
+    6 cm from seed 0's pose), so the expression must hold at every reset pose: the hand's
+    height (0.98-1.05 m after a reset) above 0.94 m, which the first reach, to 0.90 m,
+    takes away."""
+    height = "norm(eef - xy(eef, 0))"
+    expr = f"xy(cube, 0.90 + 0 * sqrt({height} - 0.94))"
     plan = write_plan(tmp_path, f"'{expr}'", repeat=str(MAX_REPEAT))
     r = CliRunner().invoke(app, ["rollout", "specs/lift.yaml", "--plan", str(plan), "-n", "1"])
     assert r.exit_code == 2, r.output
