@@ -132,8 +132,9 @@ default)."""
 
 _PIVOT_FLOOR = 1e-10
 """A Cholesky pivot below this fraction of its diagonal entry means a matrix conditioned
-worse than ~1e10 (an arm at a kinematic singularity), where robosuite's pseudo-inverses
-and a plain inverse part ways: the substep falls back to robosuite's own maths."""
+worse than ~1e10 (an arm near a kinematic singularity), where the solves' rounding (about
+the condition number x 1e-16) could leave the 1e-9 agreement with robosuite's pseudo-
+inverses: the substep falls back to robosuite's own maths."""
 
 
 @numba.njit(cache=True)
