@@ -117,6 +117,7 @@ def main(argv: list[str] | None = None) -> int:
             text.append("")
     print("\n".join(text))
     if args.out:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text("\n".join(text) + "\n")
     return 0
 
