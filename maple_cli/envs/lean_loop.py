@@ -139,9 +139,9 @@ inverses: the substep falls back to robosuite's own maths."""
 
 @numba.njit(cache=True)
 def _cholesky_solve(a, b) -> bool:
-    """Solve a x = b for the symmetric positive definite a (n x n), b (n x m) overwritten
-    with x; False (b undefined) if a pivot falls below `_PIVOT_FLOOR`. Loops, not LAPACK: at
-    n <= 7 numba's LAPACK wrappers cost more than the arithmetic."""
+    """Solve a x = b for the symmetric positive definite a (n x n, only read), b (n x m)
+    overwritten with x; False (b undefined) if a pivot falls below `_PIVOT_FLOOR`. Loops, not
+    LAPACK: at n <= 7 numba's LAPACK wrappers cost more than the arithmetic."""
     n, m = b.shape
     lower = np.zeros((n, n))
     for j in range(n):
@@ -191,12 +191,12 @@ def _osc_solve(
     if not _cholesky_solve(mass, m_inv_jt):
         return False
     lambda_inv = np.dot(j_full, m_inv_jt)  # J M^-1 J^T (6 x 6); its blocks are Jx's and Jr's
-    wrench = desired.copy()
+    wrench = desired  # solved in place (the solves only read their matrix)
     if uncouple:
-        ok = _cholesky_solve(lambda_inv[:3, :3].copy(), wrench[:3])
-        ok = ok and _cholesky_solve(lambda_inv[3:, 3:].copy(), wrench[3:])
+        ok = _cholesky_solve(lambda_inv[:3, :3], wrench[:3])
+        ok = ok and _cholesky_solve(lambda_inv[3:, 3:], wrench[3:])
     else:
-        ok = _cholesky_solve(lambda_inv.copy(), wrench)
+        ok = _cholesky_solve(lambda_inv, wrench)
     joint_kv = np.sqrt(_JOINT_KP) * 2
     # mass is symmetric and Fortran-ordered (see _arm_state): mass.T is the C-ordered view
     posture = np.dot(mass.T, _JOINT_KP * (initial_joint - joint_pos) - joint_kv * joint_vel)
