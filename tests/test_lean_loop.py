@@ -40,32 +40,32 @@ def loops(request):
         env.close()
 
 
-def largest_torque_difference(
-    env, calls: int, seed: int, retune=None, exact: bool = False
-) -> tuple[float, int]:
+def largest_torque_difference(env, calls: int, seed: int, retune=None) -> dict[str, float]:
     """Drive `env` (robosuite's loop) for `calls` random atomic calls; before each substep's
-    mj_step2 the lean OSC computes the torques from the very state robosuite's controllers
-    saw. Substep 0 (the policy step) is left to the command record of
+    mj_step2 both lean kernels ("exact" and "fast") compute the torques from the very state
+    robosuite's controllers saw; the largest relative difference of each. Substep 0 (the
+    policy step) is left to the command record of
     test_random_atomic_actions_keep_states_together: its torques cannot be recomputed from
     the same state without running the policy step (the gripper's command integrates) twice.
-    `retune(controller)` changes robosuite's controller after the reset; `exact` picks the
-    lean loop's kernel."""
+    `retune(controller)` changes robosuite's controller after the reset."""
     env.reset(seed)
-    lean = LeanLoop(env.env, exact=exact)
-    if retune is not None:  # after the lean loop is bound: it must read, not copy
+    leans = {"exact": LeanLoop(env.env, exact=True), "fast": LeanLoop(env.env)}
+    if retune is not None:  # after the lean loops are bound: they must read, not copy
         retune(env.env.robots[0].part_controllers["right"])
     sim = env.env.sim
     step2 = sim.step2
-    worst, checked, substep = 0.0, 0, [0]
+    n_substeps = leans["fast"].n_substeps
+    worst, checked, substep = dict.fromkeys(leans, 0.0), 0, [0]
 
     def checked_step2() -> None:
-        nonlocal worst, checked
-        if substep[0] % lean.n_substeps:
-            lean.read_controller()  # as the lean loop does after its policy substep
-            mine = lean.arm_torques()
-            theirs = np.array(sim.data.ctrl[lean.act_ids])
-            scale = max(float(np.max(np.abs(theirs))), 1e-12)
-            worst = max(worst, float(np.max(np.abs(mine - theirs))) / scale)
+        nonlocal checked
+        if substep[0] % n_substeps:
+            for name, lean in leans.items():
+                lean.read_controller()  # as the lean loop does after its policy substep
+                mine = lean.arm_torques()
+                theirs = np.array(sim.data.ctrl[lean.act_ids])
+                scale = max(float(np.max(np.abs(theirs))), 1e-12)
+                worst[name] = max(worst[name], float(np.max(np.abs(mine - theirs))) / scale)
             checked += 1
         substep[0] += 1
         step2()
@@ -77,18 +77,17 @@ def largest_torque_difference(
             env.step(0, rng.uniform(-1, 1, env.max_param_dim))
     finally:
         sim.step2 = step2
-    assert checked == calls * (lean.n_substeps - 1)
-    return worst, checked
+    assert checked == calls * (n_substeps - 1)
+    return worst
 
 
 def test_torques_match_robosuite_at_every_substep(loops) -> None:
     """From robosuite's own state at each substep: the exact kernel's torques are robosuite's
     bit for bit, the fast kernel's within the 1e-9 relative asked (measured: ~1e-14)."""
     task, envs = loops
-    exact, _ = largest_torque_difference(envs["robosuite"], 30, seed=11, exact=True)
-    assert exact == 0.0, f"{task}: exact kernel differs by {exact:.3g}"
-    fast, _ = largest_torque_difference(envs["robosuite"], 30, seed=11)
-    assert fast <= 1e-9, f"{task}: largest relative torque difference {fast:.3g}"
+    worst = largest_torque_difference(envs["robosuite"], 30, seed=11)
+    assert worst["exact"] == 0.0, f"{task}: exact kernel differs by {worst['exact']:.3g}"
+    assert worst["fast"] <= 1e-9, f"{task}: largest relative torque difference {worst['fast']:.3g}"
 
 
 def test_fast_kernel_falls_back_to_robosuites_maths_when_ill_conditioned() -> None:
@@ -134,8 +133,8 @@ def test_gains_and_coupling_are_read_from_robosuites_controller() -> None:
     try:
         largest_torque_difference(env, 10, seed=3)
         default_qpos = env.env.sim.data.qpos.copy()
-        worst, _ = largest_torque_difference(env, 10, seed=3, retune=retune)
-        assert worst <= 1e-9
+        worst = largest_torque_difference(env, 10, seed=3, retune=retune)
+        assert worst["fast"] <= 1e-9
         # the retuned controller really acts otherwise
         assert np.max(np.abs(env.env.sim.data.qpos - default_qpos)) > 1e-3
     finally:

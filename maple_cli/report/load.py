@@ -58,9 +58,10 @@ class Run:
         final.json's `solved_calls`, else the last evaluation in the MCAP logs; a record
         with neither keeps whole sketches and says so in the source."""
         solved = solved_final_episodes(self.final)
-        whole = None if solved is None else [names for names, _ in solved]
-        if whole is not None and isinstance((self.final or {}).get("solved_calls"), list):
-            return whole, "final.json"
+        sketches = None if solved is None else [names for names, _ in solved]
+        if sketches is not None and isinstance((self.final or {}).get("solved_calls"), list):
+            return sketches, "final.json"
+        whole = sketches  # without solved_calls nothing was cut
         eps = [e for e in read_episodes(self.path, modes=("eval",)).episodes if "epoch" in e]
         eps = [e for e in eps if isinstance(e["epoch"], int) and isinstance(e.get("sketch"), list)]
         if not eps:  # no logs kept: final.json's whole sketches, said so
