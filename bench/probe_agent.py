@@ -34,7 +34,14 @@ def probe(folder: Path, n: int, samples: int = 8) -> dict:
         raise SystemExit(f"error: {folder}: no checkpoint; give a run folder with checkpoints/")
     meta = state["agent"]["meta"]
     k, d = meta["k"], meta["d"]
-    agent = make_agent(meta["obs_dim"], [d] * k, spec.agent, device=torch.device("cpu"), seed=0)
+    agent = make_agent(
+        meta["obs_dim"],
+        [d] * k,
+        spec.agent,
+        device=torch.device("cpu"),
+        seed=0,
+        reward_max=spec.task.reward_scale,
+    )
     agent.load_state_dict(state["agent"])
     buf = state["buffer"]
     size = int(buf["size"])

@@ -262,7 +262,12 @@ class Runner:
         torch.manual_seed(spec.seed)
         env = self.env
         self.agent = make_agent(
-            env.obs_dim, list(env.param_dims), spec.agent, device=self.device, seed=spec.seed
+            env.obs_dim,
+            list(env.param_dims),
+            spec.agent,
+            device=self.device,
+            seed=spec.seed,
+            reward_max=spec.task.reward_scale,
         )
         self.buffer = None  # an on-policy agent (DAC) keeps its own rollout
         if not self.agent.on_policy:

@@ -22,10 +22,19 @@ OBS, B = 3, 6
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
-def _mlp(ws: list[np.ndarray], bs: list[np.ndarray], x: np.ndarray) -> np.ndarray:
+REWARD_MAX = 0.05
+"""The task's largest call reward given to the agents: small, so that clip_target bites."""
+
+
+def _mlp(
+    ws: list[np.ndarray], bs: list[np.ndarray], x: np.ndarray, layer_norm: bool = False
+) -> np.ndarray:
     for i, (w, b) in enumerate(zip(ws, bs, strict=True)):
         x = x @ w + b
         if i < len(ws) - 1:
+            if layer_norm:  # standardise each row: no learned scale or shift
+                mu, var = x.mean(-1, keepdims=True), x.var(-1, keepdims=True)
+                x = (x - mu) / np.sqrt(var + 1e-5)
             x = np.maximum(x, 0.0)
     return x
 
@@ -36,20 +45,21 @@ def _net(stacked, j: int) -> tuple[list[np.ndarray], list[np.ndarray]]:
     return ws, bs
 
 
-def _critic(agent, e: int, obs, onehot, x) -> np.ndarray:
-    c = agent.critic
+def _q(agent, c, e: int, obs, onehot, x) -> np.ndarray:
+    """Critic e of the twin critic c (the agent's critic or its target) on (s, a, x)."""
     ws, bs = _net(c.rest, e)
     ws = [c.w1[e].detach().double().numpy(), *ws]
     bs = [c.b1[e, 0].detach().double().numpy(), *bs]
-    return _mlp(ws, bs, np.concatenate([obs, onehot, x], axis=1))[:, 0]
+    inp = np.concatenate([obs, onehot, x], axis=1)
+    return _mlp(ws, bs, inp, agent.spec.critic_layer_norm)[:, 0]
+
+
+def _critic(agent, e: int, obs, onehot, x) -> np.ndarray:
+    return _q(agent, agent.critic, e, obs, onehot, x)
 
 
 def _target(agent, e: int, obs, onehot, x) -> np.ndarray:
-    c = agent.target
-    ws, bs = _net(c.rest, e)
-    ws = [c.w1[e].detach().double().numpy(), *ws]
-    bs = [c.b1[e, 0].detach().double().numpy(), *bs]
-    return _mlp(ws, bs, np.concatenate([obs, onehot, x], axis=1))[:, 0]
+    return _q(agent, agent.target, e, obs, onehot, x)
 
 
 def _log_softmax(z: np.ndarray) -> np.ndarray:
@@ -111,6 +121,8 @@ def numpy_losses(agent, batch: dict, noise: dict, epoch: int) -> dict[str, float
     if s.backup_entropy:
         soft_v = soft_v - alpha_t * nlp[np.arange(B), a2] - alpha_p * lp2
     y = s.reward_scale * nb["reward"] + (1 - nb["done"]) * s.gamma * soft_v
+    if s.clip_target:
+        y = np.minimum(y, s.reward_scale * REWARD_MAX / (1 - s.gamma))
     oh = np.eye(k)[nb["action"]]
     q1 = _critic(agent, 0, obs, oh, nb["params"])
     q2 = _critic(agent, 1, obs, oh, nb["params"])
@@ -151,14 +163,19 @@ def _agent(
     seed: int = 0,
     backup_entropy: bool = True,
     sketch: bool = False,
+    critic_layer_norm: bool = False,
+    clip_target: bool = False,
 ):
     spec = AgentSpec(
         method=method, hidden_sizes=[5, 4], reward_scale=5.0, gamma=0.9, max_calls=4,
         high_entropy={"epochs": 3, "task_factor": 0.9, "param_target": 0.5},
         backup_entropy=backup_entropy,
         sketch={"primitives": ["grasp", "reach"] if sketch else []},
+        critic_layer_norm=critic_layer_norm, clip_target=clip_target,
     )  # fmt: skip
-    agent = make_agent(OBS, param_dims, spec, device=torch.device("cpu"), seed=seed)
+    agent = make_agent(
+        OBS, param_dims, spec, device=torch.device("cpu"), seed=seed, reward_max=REWARD_MAX
+    )
     g = torch.Generator().manual_seed(seed + 10)
     with torch.no_grad():  # large weights, so that the softmax and the heads are far from flat
         nets = [agent.heads, agent.critic, agent.target] + ([agent.task] if agent.task else [])
@@ -226,6 +243,60 @@ def test_fixed_sketch_losses_match_numpy(
     assert got["alpha_task_loss"] == 0.0 and got["entropy_task"] == 0.0
 
 
+@pytest.mark.parametrize(("method", "param_dims"), [("maple", [1, 2, 2]), ("flat", [2, 1, 2])])
+@pytest.mark.parametrize(("layer_norm", "clip"), [(True, False), (False, True), (True, True)])
+def test_critic_options_match_numpy(
+    method: str, param_dims: list[int], layer_norm: bool, clip: bool
+) -> None:
+    """agent.critic_layer_norm and agent.clip_target against the numpy formulas."""
+    agent = _agent(method, param_dims, critic_layer_norm=layer_norm, clip_target=clip)
+    batch = _batch(agent.k, agent.d)
+    noise = agent.draw_noise(B)
+    got = {key: v.item() for key, v in agent.losses(batch, 5, noise).items()}
+    want = numpy_losses(agent, batch, noise, 5)
+    for key, value in want.items():
+        assert got[key] == pytest.approx(value, rel=1e-4, abs=1e-5), key
+
+
+def test_clip_target_changes_only_the_critic_losses() -> None:
+    """The clip acts on the critic's target alone, and bites on this batch."""
+    on = _agent("maple", [1, 2, 2], clip_target=True)
+    off = _agent("maple", [1, 2, 2])
+    assert on.target_max == pytest.approx(5.0 * REWARD_MAX / (1 - 0.9))
+    batch = _batch(on.k, on.d)
+    noise = on.draw_noise(B)
+    a = {key: v.item() for key, v in on.losses(batch, 5, noise).items()}
+    b = {key: v.item() for key, v in off.losses(batch, 5, noise).items()}
+    assert a["q1_loss"] != pytest.approx(b["q1_loss"])
+    for key in ("policy_loss", "alpha_task_loss", "alpha_param_loss", "q_mean"):
+        assert a[key] == b[key], key
+
+
+def test_clip_target_needs_the_reward_bound() -> None:
+    spec = AgentSpec(hidden_sizes=[4], clip_target=True)
+    with pytest.raises(ValueError, match="clip_target"):
+        make_agent(OBS, [1, 2], spec, device=torch.device("cpu"), seed=0)
+
+
+@pytest.mark.parametrize("layer_norm", [True, False])
+def test_critic_layer_norm_makes_q_blind_to_the_first_layer_scale(layer_norm: bool) -> None:
+    """Layer norm standardises each hidden layer, so scaling the first layer's weights and
+    bias by c > 0 leaves Q as it was; without it Q scales with them."""
+    agent = _agent("maple", [1, 2, 2], critic_layer_norm=layer_norm)
+    obs, x = torch.randn(B, OBS), torch.rand(agent.k, B, agent.d) * 2 - 1
+    action = torch.randint(0, agent.k, (B,))
+    before = agent.critic(obs, action, x[0]), agent.critic.all_primitives(obs, x)
+    with torch.no_grad():
+        agent.critic.w1.mul_(7.0)
+        agent.critic.b1.mul_(7.0)
+    after = agent.critic(obs, action, x[0]), agent.critic.all_primitives(obs, x)
+    for b, a in zip(before, after, strict=True):
+        if layer_norm:
+            torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-5)
+        else:
+            assert not torch.allclose(a, b, rtol=1e-2)
+
+
 def test_backup_entropy_changes_only_the_critic_losses() -> None:
     """Leaving the entropy out of the target moves the critic losses, nothing else."""
     on, off = _agent("maple", [1, 2, 2]), _agent("maple", [1, 2, 2], backup_entropy=False)
@@ -264,8 +335,9 @@ def test_one_backward_gives_each_network_its_own_gradient() -> None:
     assert any(g.abs().sum() > 0 for g in g_actor[: len(list(agent.heads.parameters()))])
 
 
-def test_critic_all_primitives_equals_one_hot_input() -> None:
-    agent = _agent("maple", [1, 2, 2])
+@pytest.mark.parametrize("layer_norm", [False, True])
+def test_critic_all_primitives_equals_one_hot_input(layer_norm: bool) -> None:
+    agent = _agent("maple", [1, 2, 2], critic_layer_norm=layer_norm)
     obs = torch.randn(B, OBS)
     x = torch.rand(agent.k, B, agent.d) * 2 - 1
     q_all = agent.critic.all_primitives(obs, x)

@@ -19,6 +19,8 @@ HIDDEN_BIAS_INIT = 0.1
 """Hidden-layer bias init of the reference's MLPs (rlkit's b_init_value)."""
 CRITIC_LAST_INIT = 3e-3
 """Uniform init range of the critics' last layer (rlkit's default init_w)."""
+LAYER_NORM_EPS = 1e-5
+"""torch's default epsilon of the critics' optional layer normalisation."""
 LOG_2 = math.log(2.0)
 LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
 
@@ -48,9 +50,12 @@ class StackedMLP(nn.Module):
         out_dim: int,
         last_init: float,
         gen: torch.Generator,
+        layer_norm: bool = False,
     ) -> None:
         super().__init__()
         self.n = n
+        self.layer_norm = layer_norm
+        """Normalise every hidden layer's pre-activation (no learned scale or shift)."""
         sizes = [in_dim, *hidden, out_dim]
         self.weights = nn.ParameterList()
         self.biases = nn.ParameterList()
@@ -59,6 +64,12 @@ class StackedMLP(nn.Module):
             _init_layer(w, bias, last_init if i == len(sizes) - 2 else None, gen)
             self.weights.append(nn.Parameter(w))
             self.biases.append(nn.Parameter(bias))
+
+    def hidden(self, x: torch.Tensor) -> torch.Tensor:
+        """A hidden layer's activation from its pre-activation x (layer norm, then ReLU)."""
+        if self.layer_norm:
+            x = F.layer_norm(x, x.shape[-1:], eps=LAYER_NORM_EPS)
+        return x.relu_()  # in place: neither baddbmm's nor layer_norm's backward needs x
 
     def forward(self, x: torch.Tensor, frozen: bool = False) -> torch.Tensor:
         """x [N, in] (shared by every network) or [n, N, in] -> [n, N, out]."""
@@ -70,7 +81,7 @@ class StackedMLP(nn.Module):
                 w, b = w.detach(), b.detach()
             x = torch.baddbmm(b, x, w)
             if i < last:
-                x = x.relu_()  # in place: baddbmm's backward does not need its output
+                x = self.hidden(x)
         return x
 
     def forward_one(self, x: torch.Tensor, j: int) -> torch.Tensor:
@@ -79,7 +90,7 @@ class StackedMLP(nn.Module):
         for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
             x = torch.addmm(b[j], x, w[j])
             if i < last:
-                x = x.relu_()
+                x = self.hidden(x)
         return x
 
     def forward_rows(self, x: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
@@ -104,11 +115,18 @@ class TwinCritic(nn.Module):
 
     Splitting W1 = [W_s; W_a; W_x] lets `all_primitives` evaluate Q(s, a, x_a) for every
     primitive a at the cost of one s-projection per batch row: the one-hot part is a row of
-    W_a, and only the x part and the deeper layers run k times.
+    W_a, and only the x part and the deeper layers run k times. `layer_norm` normalises
+    every hidden layer's pre-activation (agent.critic_layer_norm).
     """
 
     def __init__(
-        self, obs_dim: int, k: int, d: int, hidden: list[int], gen: torch.Generator
+        self,
+        obs_dim: int,
+        k: int,
+        d: int,
+        hidden: list[int],
+        gen: torch.Generator,
+        layer_norm: bool = False,
     ) -> None:
         super().__init__()
         h = hidden[0]
@@ -117,7 +135,7 @@ class TwinCritic(nn.Module):
         self.obs_dim, self.k, self.d = obs_dim, k, d
         self.w1 = nn.Parameter(w1)
         self.b1 = nn.Parameter(b1)
-        self.rest = StackedMLP(2, h, hidden[1:], 1, CRITIC_LAST_INIT, gen)
+        self.rest = StackedMLP(2, h, hidden[1:], 1, CRITIC_LAST_INIT, gen, layer_norm)
 
     def forward(
         self, obs: torch.Tensor, action: torch.Tensor, params: torch.Tensor
@@ -125,7 +143,7 @@ class TwinCritic(nn.Module):
         """Q of the batch's own (a, x): obs [B, O], action [B] int64, params [B, d] -> [2, B]."""
         onehot = F.one_hot(action, self.k).to(obs.dtype)
         x = torch.cat([obs, onehot, params], dim=1).expand(2, -1, -1)
-        h = torch.baddbmm(self.b1, x, self.w1).relu_()
+        h = self.rest.hidden(torch.baddbmm(self.b1, x, self.w1))
         return self.rest(h).squeeze(-1)
 
     def all_primitives(
@@ -144,7 +162,7 @@ class TwinCritic(nn.Module):
         if n == 1:  # one x for every primitive
             params = params.expand(k, -1, -1)
         x = params.reshape(1, k * batch, -1).expand(2, -1, -1)
-        h = torch.baddbmm(base, x, w_x).relu_()
+        h = self.rest.hidden(torch.baddbmm(base, x, w_x))
         return self.rest(h, frozen=frozen).view(2, k, batch)
 
 

@@ -103,6 +103,7 @@ class Agent:
         *,
         device: torch.device,
         seed: int,
+        reward_max: float | None = None,
     ) -> None:
         if not param_dims:
             raise ValueError("agent: the library is empty (param_dims=[]); name a primitive")
@@ -129,7 +130,16 @@ class Agent:
         )
         n_heads = 1 if self.variant.shared_head else self.k
         self.heads = StackedMLP(n_heads, obs_dim, hidden, 2 * self.d, spec.init_w, init_gen)
-        self.critic = TwinCritic(obs_dim, self.k, self.d, hidden, init_gen)
+        self.critic = TwinCritic(
+            obs_dim, self.k, self.d, hidden, init_gen, layer_norm=spec.critic_layer_norm
+        )
+        self.target_max = math.inf
+        """The critic target's ceiling (agent.clip_target; inf: no clip)."""
+        if spec.clip_target:
+            if reward_max is None:
+                raise ValueError("agent.clip_target needs the task's reward_max per call")
+            if spec.gamma < 1:
+                self.target_max = spec.reward_scale * reward_max / (1.0 - spec.gamma)
         self.target = copy.deepcopy(self.critic)
         for p in self.target.parameters():
             p.requires_grad_(False)
@@ -250,6 +260,8 @@ class Agent:
             if s.backup_entropy:
                 soft_v = soft_v - alpha_t * next_lp_t - alpha_p * next_lp_p
             y = s.reward_scale * reward + (1.0 - done) * s.gamma * soft_v
+            if self.target_max < math.inf:
+                y = y.clamp(max=self.target_max)
 
         q = self.critic(obs, action, params)  # [2, B]
         q_losses = (q - y).square().mean(1)
@@ -353,12 +365,19 @@ class Agent:
 
 
 def make_agent(
-    obs_dim: int, param_dims: list[int], spec: AgentSpec, *, device: torch.device, seed: int
+    obs_dim: int,
+    param_dims: list[int],
+    spec: AgentSpec,
+    *,
+    device: torch.device,
+    seed: int,
+    reward_max: float | None = None,
 ):
     """The agent that `spec.method` names (maple, flat, open_loop: this module's Agent;
-    dac: agents.dac.DACAgent)."""
+    dac: agents.dac.DACAgent). `reward_max`: the largest task reward of one call
+    (task.reward_scale), for agent.clip_target."""
     if spec.method == "dac":
         from maple_cli.agents.dac import DACAgent
 
         return DACAgent(obs_dim, param_dims, spec, device=device, seed=seed)
-    return Agent(obs_dim, param_dims, spec, device=device, seed=seed)
+    return Agent(obs_dim, param_dims, spec, device=device, seed=seed, reward_max=reward_max)

@@ -388,6 +388,17 @@ class AgentSpec(Strict):
     ~17 and the bonus inflates Q to ~1000 per call; after the phase, gamma 0.99 and Polyak
     averaging need ~10^5 updates to wash that out, so a short budget's task policy ranks the
     primitives by the bonus's remnants (docs/cpu_budget.md)."""
+    critic_layer_norm: bool = False
+    """Layer normalisation (no learned scale or shift) of every hidden layer of the critics,
+    before its ReLU. Not in the paper (off): it bounds how far Q extrapolates to actions the
+    buffer never holds, the usual cause of an off-policy critic's runaway (Ball et al.
+    2023, RLPD; Nauman et al. 2024); docs/cpu_budget.md round 20."""
+    clip_target: bool = False
+    """Clip the critic's target at the largest return per-call rewards can have,
+    reward_scale x task.reward_scale / (1 - gamma) (a call's task reward is its last atomic
+    step's, at most task.reward_scale by robosuite's convention; the affordance term only
+    lowers it). Not in the paper (off): a bound on overestimation without successes
+    (docs/cpu_budget.md round 20). Wipe's completing step can exceed task.reward_scale."""
     logits_clamp: float = Field(10.0, gt=0, le=1000)
     """Task-policy logits are clamped to +-logits_clamp (reference: 10)."""
     log_std_bounds: tuple[
