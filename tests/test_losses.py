@@ -258,20 +258,6 @@ def test_critic_options_match_numpy(
         assert got[key] == pytest.approx(value, rel=1e-4, abs=1e-5), key
 
 
-def test_clip_target_changes_only_the_critic_losses() -> None:
-    """The clip acts on the critic's target alone, and bites on this batch."""
-    on = _agent("maple", [1, 2, 2], clip_target=True)
-    off = _agent("maple", [1, 2, 2])
-    assert on.target_max == pytest.approx(5.0 * REWARD_MAX / (1 - 0.9))
-    batch = _batch(on.k, on.d)
-    noise = on.draw_noise(B)
-    a = {key: v.item() for key, v in on.losses(batch, 5, noise).items()}
-    b = {key: v.item() for key, v in off.losses(batch, 5, noise).items()}
-    assert a["q1_loss"] != pytest.approx(b["q1_loss"])
-    for key in ("policy_loss", "alpha_task_loss", "alpha_param_loss", "q_mean"):
-        assert a[key] == b[key], key
-
-
 def test_clip_target_needs_the_reward_bound() -> None:
     spec = AgentSpec(hidden_sizes=[4], clip_target=True)
     with pytest.raises(ValueError, match="clip_target"):
@@ -297,16 +283,25 @@ def test_critic_layer_norm_makes_q_blind_to_the_first_layer_scale(layer_norm: bo
             assert not torch.allclose(a, b, rtol=1e-2)
 
 
-def test_backup_entropy_changes_only_the_critic_losses() -> None:
-    """Leaving the entropy out of the target moves the critic losses, nothing else."""
-    on, off = _agent("maple", [1, 2, 2]), _agent("maple", [1, 2, 2], backup_entropy=False)
+@pytest.mark.parametrize(
+    ("option", "epoch"), [({"backup_entropy": False}, 0), ({"clip_target": True}, 5)]
+)
+def test_target_options_change_only_the_critic_losses(option: dict, epoch: int) -> None:
+    """Leaving the entropy out of the target, or clipping it, moves the critic losses (the
+    clip bites on this batch), nothing else."""
+    on, off = _agent("maple", [1, 2, 2]), _agent("maple", [1, 2, 2], **option)
     batch = _batch(on.k, on.d)
     noise = on.draw_noise(B)
-    a = {key: v.item() for key, v in on.losses(batch, 0, noise).items()}
-    b = {key: v.item() for key, v in off.losses(batch, 0, noise).items()}
+    a = {key: v.item() for key, v in on.losses(batch, epoch, noise).items()}
+    b = {key: v.item() for key, v in off.losses(batch, epoch, noise).items()}
     assert a["q1_loss"] != pytest.approx(b["q1_loss"])
-    for key in ("policy_loss", "alpha_task_loss", "alpha_param_loss", "entropy_task"):
+    for key in ("policy_loss", "alpha_task_loss", "alpha_param_loss", "entropy_task", "q_mean"):
         assert a[key] == b[key], key
+
+
+def test_clip_target_is_the_largest_discounted_return() -> None:
+    agent = _agent("maple", [1, 2, 2], clip_target=True)
+    assert agent.target_max == pytest.approx(5.0 * REWARD_MAX / (1 - 0.9))
 
 
 def test_one_backward_gives_each_network_its_own_gradient() -> None:
