@@ -10,6 +10,9 @@ expectation over primitives (reference notes section 6):
 
 and the critic target samples one a' ~ pi_t(.|s') and x' ~ pi_p(.|s', a'); with
 agent.backup_entropy false it leaves out the entropy terms (-alpha log pi) of that sample.
+Two bounds on the critic, off as in the paper: agent.critic_layer_norm (layer norm in the
+critics' hidden layers) and agent.clip_target (the target clipped at the largest return
+per-call rewards can have).
 
 With a fixed task sketch (agent.sketch; paper, "Task Sketch Transfer Experiments") the walk
 chooses every primitive: the target takes a' from the transition (the walk's next call; the
