@@ -269,8 +269,10 @@ def test_critic_layer_norm_makes_q_blind_to_the_first_layer_scale(layer_norm: bo
     """Layer norm standardises each hidden layer, so scaling the first layer's weights and
     bias by c > 0 leaves Q as it was; without it Q scales with them."""
     agent = _agent("maple", [1, 2, 2], critic_layer_norm=layer_norm)
-    obs, x = torch.randn(B, OBS), torch.rand(agent.k, B, agent.d) * 2 - 1
-    action = torch.randint(0, agent.k, (B,))
+    g = torch.Generator().manual_seed(3)
+    obs = torch.randn(B, OBS, generator=g)
+    x = torch.rand(agent.k, B, agent.d, generator=g) * 2 - 1
+    action = torch.randint(0, agent.k, (B,), generator=g)
     before = agent.critic(obs, action, x[0]), agent.critic.all_primitives(obs, x)
     with torch.no_grad():
         agent.critic.w1.mul_(7.0)
@@ -278,7 +280,7 @@ def test_critic_layer_norm_makes_q_blind_to_the_first_layer_scale(layer_norm: bo
     after = agent.critic(obs, action, x[0]), agent.critic.all_primitives(obs, x)
     for b, a in zip(before, after, strict=True):
         if layer_norm:
-            torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-5)
+            torch.testing.assert_close(a, b, rtol=1e-3, atol=1e-4)  # eps 1e-5 is not scaled
         else:
             assert not torch.allclose(a, b, rtol=1e-2)
 
