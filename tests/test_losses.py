@@ -202,6 +202,16 @@ def _batch(k: int, d: int, seed: int = 0) -> dict[str, torch.Tensor]:
     }
 
 
+def _assert_matches_numpy(agent, batch: dict, epoch: int) -> tuple[dict, dict, dict]:
+    """The agent's losses on `batch` against numpy_losses; (got, want, noise)."""
+    noise = agent.draw_noise(B)
+    got = {key: v.item() for key, v in agent.losses(batch, epoch, noise).items()}
+    want = numpy_losses(agent, batch, noise, epoch)
+    for key, value in want.items():
+        assert got[key] == pytest.approx(value, rel=1e-4, abs=1e-5), key
+    return got, want, noise
+
+
 @pytest.mark.parametrize(
     ("method", "param_dims"),
     [("maple", [1, 2, 2]), ("flat", [1, 2, 2]), ("open_loop", [2, 1, 2]), ("maple", [2])],
@@ -215,11 +225,7 @@ def test_losses_match_numpy(
     batch = _batch(agent.k, agent.d)
     if method == "open_loop":  # numpy's one-hot needs indices inside max_calls
         batch["call_index"] = batch["call_index"].clamp(max=3)
-    noise = agent.draw_noise(B)
-    got = {key: v.item() for key, v in agent.losses(batch, epoch, noise).items()}
-    want = numpy_losses(agent, batch, noise, epoch)
-    for key, value in want.items():
-        assert got[key] == pytest.approx(value, rel=1e-4, abs=1e-5), key
+    _, want, _ = _assert_matches_numpy(agent, batch, epoch)
     assert want["q1_loss"] != pytest.approx(want["q2_loss"])  # the twins differ
 
 
@@ -232,11 +238,7 @@ def test_fixed_sketch_losses_match_numpy(
     """Task-sketch transfer: a' from the walk, each row trains its own primitive's head."""
     agent = _agent(method, param_dims, backup_entropy=backup_entropy, sketch=True)
     batch = _batch(agent.k, agent.d)
-    noise = agent.draw_noise(B)
-    got = {key: v.item() for key, v in agent.losses(batch, epoch, noise).items()}
-    want = numpy_losses(agent, batch, noise, epoch)
-    for key, value in want.items():
-        assert got[key] == pytest.approx(value, rel=1e-4, abs=1e-5), key
+    got, _, noise = _assert_matches_numpy(agent, batch, epoch)
     free = _agent(method, param_dims, backup_entropy=backup_entropy)  # same weights, no sketch
     other = {key: v.item() for key, v in free.losses(batch, epoch, noise).items()}
     assert other["policy_loss"] != pytest.approx(got["policy_loss"])
@@ -250,12 +252,7 @@ def test_critic_options_match_numpy(
 ) -> None:
     """agent.critic_layer_norm and agent.clip_target against the numpy formulas."""
     agent = _agent(method, param_dims, critic_layer_norm=layer_norm, clip_target=clip)
-    batch = _batch(agent.k, agent.d)
-    noise = agent.draw_noise(B)
-    got = {key: v.item() for key, v in agent.losses(batch, 5, noise).items()}
-    want = numpy_losses(agent, batch, noise, 5)
-    for key, value in want.items():
-        assert got[key] == pytest.approx(value, rel=1e-4, abs=1e-5), key
+    _assert_matches_numpy(agent, _batch(agent.k, agent.d), 5)
 
 
 def test_clip_target_needs_the_reward_bound() -> None:
