@@ -152,12 +152,8 @@ def plan_episode(
         if states is not None:
             states.append(sim_state(env))
 
-    env.on_atomic_step = hook
-    try:
-        with Clock() as c:
-            res = run_episode(env, plan, seed=seed)
-    finally:
-        env.on_atomic_step = None
+    with env.watching(hook), Clock() as c:
+        res = run_episode(env, plan, seed=seed)
     out = {"success": res.success, "task_reward": res.task_reward, "steps": res.atomic_steps}
     return c, out, np.array(trace)
 

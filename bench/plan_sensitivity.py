@@ -35,12 +35,11 @@ def episode(env, plan, seed: int, eps: float):
         return out
 
     env.env.reset = nudged_reset
-    env.on_atomic_step = lambda: trace.append(env.env.sim.data.qpos.copy())
     try:
-        res = run_episode(env, plan, seed=seed)
+        with env.watching(lambda: trace.append(env.env.sim.data.qpos.copy())):
+            res = run_episode(env, plan, seed=seed)
     finally:
         env.env.reset = reset
-        env.on_atomic_step = None
     return np.array(trace), res
 
 

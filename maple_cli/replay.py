@@ -96,17 +96,17 @@ def replay(run: Path, index: int, camera: str | None = None) -> Replay:
         rec = Recorder(env, width=v.width, height=v.height, camera=camera)
         out = Replay(episode=ep, fps=spec.task.control_freq)
         env.reset(seed=int(ep["seed"]))
-        env.on_atomic_step = rec.grab
-        for c in calls:
-            i = names.index(c["primitive"])
-            x = np.zeros(env.max_param_dim)
-            p = np.asarray(c["params"], dtype=float)
-            x[: len(p)] = p
-            _, _, done, info = env.step(i, x)
-            out.calls += 1
-            _compare(out, c, info)
-            if done or info.get("discard"):
-                break
+        with env.watching(rec.grab):
+            for c in calls:
+                i = names.index(c["primitive"])
+                x = np.zeros(env.max_param_dim)
+                p = np.asarray(c["params"], dtype=float)
+                x[: len(p)] = p
+                _, _, done, info = env.step(i, x)
+                out.calls += 1
+                _compare(out, c, info)
+                if done or info.get("discard"):
+                    break
         out.frames = rec.frames
         return out
     finally:

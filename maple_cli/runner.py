@@ -31,6 +31,7 @@ import random
 import time
 import traceback
 from collections.abc import Callable
+from contextlib import nullcontext
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -603,19 +604,14 @@ class Runner:
         res = EpisodeResult()
         t0 = time.perf_counter()
         obs = env.reset(seed=seed)
-        if recorder is not None:
-            env.on_atomic_step = recorder.grab
         driver = None
         if demo:
             from maple_cli.plans import PlanDriver
 
             driver = PlanDriver(env, self.demo_plan, seed)
-        try:
+        with env.watching(recorder.grab) if recorder is not None else nullcontext():
             how = _EpisodeHow(mode, episode_no, log, store, deterministic, driver)
             self._calls(env, obs, res, how)
-        finally:
-            if recorder is not None:
-                env.on_atomic_step = None
         if res.atomic_steps:
             per = (time.perf_counter() - t0 - (recorder.seconds if recorder else 0.0)) / (
                 res.atomic_steps

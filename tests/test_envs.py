@@ -63,6 +63,22 @@ def test_lift_seeded_reset_is_reproducible(lift) -> None:
     assert not np.array_equal(a, c)
 
 
+def test_watching_calls_the_hook_per_atomic_step_and_restores_the_previous(lift) -> None:
+    """The hook sees every atomic step of the block's calls and none after it, and the
+    hook set before the block is back afterwards, also when the block raises."""
+    seen: list[int] = []
+    outer = lift.on_atomic_step
+    lift.reset(0)
+    with lift.watching(lambda: seen.append(lift.atomic_step)):
+        lift.step(0, np.zeros(lift.max_param_dim))
+    assert seen == list(range(1, lift.steps_used + 1)) and seen
+    lift.step(0, np.zeros(lift.max_param_dim))
+    assert len(seen) < lift.steps_used
+    with pytest.raises(RuntimeError), lift.watching(seen.clear):
+        raise RuntimeError("a failing episode")
+    assert lift.on_atomic_step is outer
+
+
 def test_lift_grasp_then_reach_lifts_the_cube(lift) -> None:
     ws = lift.spec.workspace
     lift.reset(1)

@@ -192,11 +192,8 @@ def plan_trace(env, task: str):
     env.reset(0)  # the plan's expressions are checked against a live state
     plan = load_plan(ROOT / f"specs/plans/{task}.yaml", env)
     trace = []
-    env.on_atomic_step = lambda: trace.append(env.env.sim.data.qpos.copy())
-    try:
+    with env.watching(lambda: trace.append(env.env.sim.data.qpos.copy())):
         res = run_episode(env, plan, seed=0)
-    finally:
-        env.on_atomic_step = None
     return np.array(trace), res
 
 

@@ -53,11 +53,10 @@ def test_check_contact_agrees_with_robosuites_at_every_step(task) -> None:
             answers.add(theirs)
 
     assert t.lean_task_code
-    env.on_atomic_step = check
     try:
-        run_episode(env, load_plan(ROOT / f"specs/plans/{task}.yaml", env), seed=0)
+        with env.watching(check):
+            run_episode(env, load_plan(ROOT / f"specs/plans/{task}.yaml", env), seed=0)
     finally:
-        env.on_atomic_step = None
         env.close()
     # every two-group query (fingerpads, and the flipped order of the last) met both answers
     for i in (0, 1, 5):
@@ -107,11 +106,8 @@ def test_plan_episode_agrees_at_every_step(wipe) -> None:
         seen["active"] += len(lean[0])
 
     plan = load_plan(ROOT / "specs/plans/wipe.yaml", wipe)
-    wipe.on_atomic_step = check
-    try:
+    with wipe.watching(check):
         res = run_episode(wipe, plan, seed=0)
-    finally:
-        wipe.on_atomic_step = None
     assert res.task_reward > 0 and seen["steps"] == res.atomic_steps
     assert seen["active"] > 20  # the wiper really was over markers
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from contextlib import nullcontext
 from pathlib import Path
 
 import typer
@@ -68,9 +69,9 @@ def rollout(
         if video is not None:  # logging.video's size and camera (--set logging.video.width=...)
             v = resolved.logging.video
             recorder = Recorder(env, width=v.width, height=v.height, camera=v.camera)
-            env.on_atomic_step = recorder.grab
         try:
-            results = [run_episode(env, the_plan, seed + i) for i in range(episodes)]
+            with env.watching(recorder.grab) if recorder is not None else nullcontext():
+                results = [run_episode(env, the_plan, seed + i) for i in range(episodes)]
         except PlanError as exc:  # an expression that fails on the state of a later call
             fail(exc.errors, BAD_INPUT)
         except Exception as exc:  # noqa: BLE001 - a simulation failure is a runtime error

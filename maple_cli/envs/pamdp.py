@@ -9,7 +9,8 @@ that ends past the horizon is executed in full, marked `discard`, and ends the e
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -194,6 +195,16 @@ class PrimitiveEnv:
         }
         total = float(reward) - self._aff_scale * (1.0 - score)
         return self._last_obs, total, done, info
+
+    @contextmanager
+    def watching(self, hook: Callable[[], None]) -> Iterator[None]:
+        """`on_atomic_step = hook` for the block, the previous hook back after it (also on
+        an error), so that a recorder or a check never outlives the episode it watches."""
+        previous, self.on_atomic_step = self.on_atomic_step, hook
+        try:
+            yield
+        finally:
+            self.on_atomic_step = previous
 
     def close(self) -> None:
         self.env.close()

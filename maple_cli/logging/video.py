@@ -19,8 +19,8 @@ VIDEO_SUFFIX = ".mp4"
 
 
 class Recorder:
-    """Collects labelled frames of one episode from a PrimitiveEnv's simulation: set
-    `env.on_atomic_step = recorder.grab`."""
+    """Collects labelled frames of one episode from a PrimitiveEnv's simulation, as its
+    atomic-step hook: `with env.watching(recorder.grab): ...`."""
 
     def __init__(self, env, *, width: int, height: int, camera: str) -> None:
         self._env = env
