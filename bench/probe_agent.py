@@ -27,22 +27,28 @@ from maple_cli.agents.networks import tanh_gaussian
 from maple_cli.runner import saved_spec
 
 
-def probe(folder: Path, n: int, samples: int = 8) -> dict:
+def load_agent(folder: Path):
+    """(spec, agent, checkpoint state) of a run folder's last checkpoint, on the CPU."""
     spec = saved_spec(folder / rf.SPEC_YAML)
     state = rf.load_checkpoint(folder)
     if state is None:
         raise SystemExit(f"error: {folder}: no checkpoint; give a run folder with checkpoints/")
     meta = state["agent"]["meta"]
-    k, d = meta["k"], meta["d"]
     agent = make_agent(
         meta["obs_dim"],
-        [d] * k,
+        [meta["d"]] * meta["k"],
         spec.agent,
         device=torch.device("cpu"),
         seed=0,
         reward_max=spec.task.reward_scale,
     )
     agent.load_state_dict(state["agent"])
+    return spec, agent, state
+
+
+def probe(folder: Path, n: int, samples: int = 8) -> dict:
+    spec, agent, state = load_agent(folder)
+    k = agent.k
     buf = state["buffer"]
     size = int(buf["size"])
     ptr = int(buf["ptr"])
