@@ -87,6 +87,8 @@ def probe(folder: Path, n: int, samples: int = 8) -> dict:
             "soft": float((q[a] + alpha_p * h[a]).mean()),
             "stored_share": float(mine.mean()),
             "stored_reward": float(rewards[mine].mean()) if mine.any() else None,
+            # the head's pre-tanh noise per parameter dimension, median over the states
+            "std": log_std[min(a, len(log_std) - 1)].exp().median(0).values.tolist(),
         })  # fmt: skip
     return {
         "run": str(folder),
@@ -126,6 +128,9 @@ def main(argv: list[str] | None = None) -> int:
             f"{r['head_entropy']:.1f} | {r['bonus']:.2f} | {r['soft']:.1f} | "
             f"{100 * r['stored_share']:.0f}% | {sr} |"
         )
+    print("\nPre-tanh noise per parameter dimension (median over the states; padding included):")
+    for r in out["rows"]:
+        print(f"- {names[r['k']]}: {', '.join(f'{v:.3f}' for v in r['std'])}")
     if args.json:
         args.json.write_text(json.dumps(out, indent=1))
     return 0
