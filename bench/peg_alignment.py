@@ -3,11 +3,15 @@
     python bench/peg_alignment.py runs/search/r22/peg_insertion/maple/seed_100 --seeds 7 8
 
 Per call: the primitive, its used parameters, the call's reward, whether the handle is
-held, and the peg's (t, d, cos) against the hole (success: |t| <= 0.05, d < 0.05, cos >
-0.95; the hole leaves 1 cm of clearance on each side of the shaft, so entering takes d
-under ~0.01). Written to tell a policy that never aligns the peg from one that aligns it
-and never pushes it in (issue #14, round 22). Give seeds outside the run's evaluation
-seeds (those are drawn from SeedSequence([seed, 1]); small integers are not among them).
+held, the peg's (t, d, cos) against the hole after the call (success: |t| <= 0.05, d <
+0.05, cos > 0.95; the hole leaves 1 cm of clearance on each side of the shaft, so entering
+takes d under ~0.01), and the critic's min-Q, at the state the call starts from, of the
+call made and of PUSH (an atomic call straight along the hole's axis, world -y, gripper
+closed). `--push-after K` makes every call from the K-th on that push: what a straight
+push from the policy's own state would have earned. Written to tell a policy that never
+aligns the peg from one that aligns it and never pushes it in (issue #14, round 22). Give
+seeds outside the run's evaluation seeds (drawn from SeedSequence([seed, 1]); small
+integers are not among them).
 """
 
 from __future__ import annotations
@@ -15,22 +19,38 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+import numpy as np
+import torch
 from probe_agent import load_agent
 
 from maple_cli.envs.factory import build_env
 
 
-def trace(folder: Path, seed: int) -> list[dict]:
+def min_q(agent, obs: np.ndarray, a: int, x: np.ndarray) -> float:
+    """The critics' min Q(s, a, x) (the target the task policy is trained against)."""
+    o = torch.as_tensor(obs, dtype=torch.float32).reshape(1, -1)
+    with torch.no_grad():
+        q = agent.critic(o, torch.tensor([a]), torch.as_tensor(x, dtype=torch.float32)[None])
+    return float(q.min())
+
+
+def trace(folder: Path, seed: int, push_after: int | None = None) -> list[dict]:
     """One deterministic episode of the run's last checkpoint; one row per call."""
     spec, agent, _ = load_agent(folder)
     if spec.task.env != "PegInsertion":
         raise SystemExit(f"error: {folder}: a {spec.task.env} run; this probe is PegInsertion's")
     env = build_env(spec)
+    atomic = env.names.index("atomic")
+    push = np.zeros(env.max_param_dim, dtype=np.float32)
+    push[[1, env.param_dims[atomic] - 1]] = -1.0, 1.0  # dy = -1, gripper closed
     rows = []
     try:
         obs = env.reset(seed)
         for call in range(spec.agent.max_calls):
             a, x = agent.act(obs, call, deterministic=True)
+            if push_after is not None and call >= push_after:
+                a, x = atomic, push
+            q, q_push = min_q(agent, obs, a, x), min_q(agent, obs, atomic, push)
             obs, r, done, info = env.step(a, x)
             t, d, cos = env.env.alignment()
             rows.append(
@@ -42,7 +62,9 @@ def trace(folder: Path, seed: int) -> list[dict]:
                     "t": t,
                     "d": d,
                     "cos": cos,
-                    "success": bool(info.get("success", False)),
+                    "q": q,
+                    "q_push": q_push,
+                    "success": bool(env.env._check_success()),
                 }
             )
             if done or info.get("discard"):
@@ -56,16 +78,21 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("run", type=Path)
     ap.add_argument("--seeds", type=int, nargs="+", default=[7])
+    ap.add_argument("--push-after", type=int, help="push along the axis from this call on")
+    ap.add_argument("--calls", type=int, default=None, help="print only the first N calls")
     args = ap.parse_args()
+    torch.set_num_threads(1)
     for seed in args.seeds:
-        print(f"### seed {seed}\n")
-        print("| call | primitive | params | reward | held | t | d | cos |")
-        print("|---|---|---|---|---|---|---|---|")
-        for i, row in enumerate(trace(args.run, seed)):
+        rows = trace(args.run, seed, args.push_after)
+        first = next((i for i, r in enumerate(rows) if r["success"]), None)
+        print(f"### seed {seed}: {len(rows)} calls, first success at call {first}\n")
+        print("| call | primitive | params | reward | held | t | d | cos | Q(call) | Q(push) |")
+        print("|---|---|---|---|---|---|---|---|---|---|")
+        for i, row in enumerate(rows[: args.calls]):
             print(
                 f"| {i} | {row['primitive']} | {row['params']} | {row['reward']:.2f} | "
                 f"{'yes' if row['held'] else 'no'} | {row['t']:+.3f} | {row['d']:.3f} | "
-                f"{row['cos']:+.3f} |"
+                f"{row['cos']:+.3f} | {row['q']:.1f} | {row['q_push']:.1f} |"
             )
         print()
 
