@@ -77,6 +77,9 @@ def test_watching_calls_the_hook_per_atomic_step_and_restores_the_previous(lift)
     with pytest.raises(RuntimeError), lift.watching(seen.clear):
         raise RuntimeError("a failing episode")
     assert lift.on_atomic_step is outer
+    with lift.watching(seen.clear), lift.watching(None):
+        lift.step(0, np.zeros(lift.max_param_dim))  # None: no hook in the inner block
+    assert seen and lift.on_atomic_step is outer
 
 
 def test_lift_grasp_then_reach_lifts_the_cube(lift) -> None:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from contextlib import nullcontext
 from pathlib import Path
 
 import typer
@@ -70,7 +69,7 @@ def rollout(
             v = resolved.logging.video
             recorder = Recorder(env, width=v.width, height=v.height, camera=v.camera)
         try:
-            with env.watching(recorder.grab) if recorder is not None else nullcontext():
+            with env.watching(recorder.grab if recorder is not None else None):
                 results = [run_episode(env, the_plan, seed + i) for i in range(episodes)]
         except PlanError as exc:  # an expression that fails on the state of a later call
             fail(exc.errors, BAD_INPUT)

@@ -197,9 +197,10 @@ class PrimitiveEnv:
         return self._last_obs, total, done, info
 
     @contextmanager
-    def watching(self, hook: Callable[[], None]) -> Iterator[None]:
-        """`on_atomic_step = hook` for the block, the previous hook back after it (also on
-        an error), so that a recorder or a check never outlives the episode it watches."""
+    def watching(self, hook: Callable[[], None] | None) -> Iterator[None]:
+        """`on_atomic_step = hook` for the block (None: no hook), the previous hook back
+        after it (also on an error), so that a recorder or a check never outlives the
+        episode it watches."""
         previous, self.on_atomic_step = self.on_atomic_step, hook
         try:
             yield
