@@ -31,6 +31,7 @@ import random
 import time
 import traceback
 from collections.abc import Callable
+from contextlib import nullcontext
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -608,7 +609,8 @@ class Runner:
             from maple_cli.plans import PlanDriver
 
             driver = PlanDriver(env, self.demo_plan, seed)
-        with env.watching(recorder.grab if recorder is not None else None):
+        # only a recording episode needs the hook (toy environments have none)
+        with env.watching(recorder.grab) if recorder is not None else nullcontext():
             how = _EpisodeHow(mode, episode_no, log, store, deterministic, driver)
             self._calls(env, obs, res, how)
         if res.atomic_steps:
