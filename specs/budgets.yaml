@@ -57,8 +57,12 @@ budgets:
       temperatures at 3e-3, Polyak 5e-3, 1 gradient step per 2 atomic steps, a 3000-step
       warm-up, the high-initial-entropy phase for the first 20 of 130 epochs, and no entropy
       bonus in the critic's target (agent.backup_entropy false). 200k atomic steps, about
-      80 min per run with two runs side by side. Not yet shown to learn PegInsertion or Stack
-      (search seed 100, rounds 1-4: docs/cpu_budget.md, "Where this stands").
+      80 min per run with two runs side by side. Learns Lift and Door as it is. With
+      --set agent.gamma=0.95 --set agent.task_entropy_factor=0.75 --set
+      agent.critic_layer_norm=true also PickPlaceCan (70-80% on two seeds); not Stack,
+      PegInsertion, NutAssemblyRound, Cleanup or Wipe (docs/cpu_budget.md, "After rounds
+      23-25", which also says why those three are not in this budget yet: its overrides
+      apply to every baseline, and gamma is per call).
     # Why backup_entropy false: holding the task entropy near its maximum in the phase takes
     # alpha_task ~17, the bonus then inflates Q to ~1000 per call, and washing that out
     # after the phase takes ~140k updates at gamma 0.99 and tau 5e-3: the task policy
