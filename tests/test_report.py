@@ -486,13 +486,26 @@ def test_skill_maps_from_final_call_steps(tmp_path: Path) -> None:
     assert "Skill maps: " in r.output
 
 
+def smoke_run(task: str, runs: Path, overrides: list[str] | None = None) -> Path:
+    """A real `maple run` of a task at the smoke budget with test_runner's SHORT
+    settings (and `overrides`), into `runs`; its run folder."""
+    from test_runner import SHORT
+
+    from maple_cli.cli import app
+
+    args = ["run", f"specs/{task}.yaml", "--budget", "smoke", "--no-progress",
+            "--runs-dir", str(runs)]  # fmt: skip
+    for o in [*SHORT, *(overrides or [])]:
+        args += ["--set", o]
+    r = CliRunner().invoke(app, args)
+    assert r.exit_code == 0, r.output
+    return runs / task / "maple" / "seed_0"
+
+
 def test_signals_tables_from_a_real_run(tmp_path: Path) -> None:
     """bench/signals.py on a real (short) Lift run: one metrics row per evaluation, and the
     call-reward column is the mean logged reward of the window's training calls, scaled to
     reward_scale * r / (1 - gamma) with the run's own settings."""
-    from test_runner import SHORT
-
-    from maple_cli.cli import app
     from maple_cli.logging.readers import read_calls
 
     sys.path.insert(0, str(ROOT / "bench"))
@@ -500,14 +513,7 @@ def test_signals_tables_from_a_real_run(tmp_path: Path) -> None:
         import signals
     finally:
         sys.path.pop(0)
-    short = [*SHORT, "agent.gamma=0.9", "agent.reward_scale=2.0"]
-    args = ["run", "specs/lift.yaml", "--budget", "smoke", "--no-progress",
-            "--runs-dir", str(tmp_path)]  # fmt: skip
-    for o in short:
-        args += ["--set", o]
-    r = CliRunner().invoke(app, args)
-    assert r.exit_code == 0, r.output
-    run = tmp_path / "lift" / "maple" / "seed_0"
+    run = smoke_run("lift", tmp_path, ["agent.gamma=0.9", "agent.reward_scale=2.0"])
     out = tmp_path / "signals.md"
     assert signals.main([str(run), "--out", str(out)]) == 0
     rows = [line for line in out.read_text().splitlines() if line.startswith("| 1 |")]
@@ -583,3 +589,26 @@ def test_health_names_a_seed_recorded_twice(tmp_path: Path) -> None:
         "r7/can/maple/seed_100), each counted as a seed in the table; report a folder that "
         "holds one of them"
     ]
+
+
+def test_agent_and_peg_probes_on_a_real_run(tmp_path: Path) -> None:
+    """bench/probe_agent.py and bench/peg_alignment.py on a real (short) PegInsertion run:
+    a row per primitive with a positive noise per parameter dimension; with --push-after 0
+    every call is the straight push (dy -1, gripper closed), so the critic's Q of the call
+    made is Q(push); and a run of another task is refused."""
+    sys.path.insert(0, str(ROOT / "bench"))
+    try:
+        import peg_alignment
+        import probe_agent
+    finally:
+        sys.path.pop(0)
+    run, lift = smoke_run("peg_insertion", tmp_path), smoke_run("lift", tmp_path)
+    out = probe_agent.probe(run, n=64)
+    assert [row["k"] for row in out["rows"]] == list(range(5))
+    assert all(len(row["std"]) == 7 and min(row["std"]) > 0 for row in out["rows"])
+    rows = peg_alignment.trace(run, seed=7, push_after=0)
+    assert rows and all(row["primitive"] == "atomic" for row in rows)
+    assert all(row["params"] == [0.0, -1.0, 0.0, 0.0, 1.0] for row in rows)
+    assert all(row["q"] == row["q_push"] for row in rows)
+    with pytest.raises(SystemExit, match="PegInsertion's"):
+        peg_alignment.trace(lift, seed=7)
