@@ -34,8 +34,9 @@ def min_q(agent, obs: np.ndarray, a: int, x: np.ndarray) -> float:
     return float(q.min())
 
 
-def trace(folder: Path, seed: int, push_after: int | None = None) -> list[dict]:
-    """One deterministic episode of the run's last checkpoint; one row per call."""
+def traces(folder: Path, seeds: list[int], push_after: int | None = None) -> dict[int, list]:
+    """One deterministic episode of the run's last checkpoint per seed; one row per call.
+    The checkpoint is read and the task built once for all seeds."""
     spec, agent, _ = load_agent(folder)
     if spec.task.env != "PegInsertion":
         raise SystemExit(f"error: {folder}: a {spec.task.env} run; this probe is PegInsertion's")
@@ -43,35 +44,37 @@ def trace(folder: Path, seed: int, push_after: int | None = None) -> list[dict]:
     atomic = env.names.index("atomic")
     push = np.zeros(env.max_param_dim, dtype=np.float32)
     push[[1, env.param_dims[atomic] - 1]] = -1.0, 1.0  # dy = -1, gripper closed
-    rows = []
+    out: dict[int, list] = {}
     try:
-        obs = env.reset(seed)
-        for call in range(spec.agent.max_calls):
-            a, x = agent.act(obs, call, deterministic=True)
-            if push_after is not None and call >= push_after:
-                a, x = atomic, push
-            q, q_push = min_q(agent, obs, a, x), min_q(agent, obs, atomic, push)
-            obs, r, done, info = env.step(a, x)
-            t, d, cos = env.env.alignment()
-            rows.append(
-                {
-                    "primitive": env.names[a],
-                    "params": [round(float(v), 2) for v in x[: env.param_dims[a]]],
-                    "reward": float(r),
-                    "held": bool(env.env.handle_grasped()),
-                    "t": t,
-                    "d": d,
-                    "cos": cos,
-                    "q": q,
-                    "q_push": q_push,
-                    "success": bool(env.env._check_success()),
-                }
-            )
-            if done or info.get("discard"):
-                break
+        for seed in seeds:
+            rows = out[seed] = []
+            obs = env.reset(seed)
+            for call in range(spec.agent.max_calls):
+                a, x = agent.act(obs, call, deterministic=True)
+                if push_after is not None and call >= push_after:
+                    a, x = atomic, push
+                q, q_push = min_q(agent, obs, a, x), min_q(agent, obs, atomic, push)
+                obs, r, done, info = env.step(a, x)
+                t, d, cos = env.env.alignment()
+                rows.append(
+                    {
+                        "primitive": env.names[a],
+                        "params": [round(float(v), 2) for v in x[: env.param_dims[a]]],
+                        "reward": float(r),
+                        "held": bool(env.env.handle_grasped()),
+                        "t": t,
+                        "d": d,
+                        "cos": cos,
+                        "q": q,
+                        "q_push": q_push,
+                        "success": env.task_success(),
+                    }
+                )
+                if done or info.get("discard"):
+                    break
     finally:
         env.close()
-    return rows
+    return out
 
 
 def main() -> None:
@@ -82,8 +85,7 @@ def main() -> None:
     ap.add_argument("--calls", type=int, default=None, help="print only the first N calls")
     args = ap.parse_args()
     torch.set_num_threads(1)
-    for seed in args.seeds:
-        rows = trace(args.run, seed, args.push_after)
+    for seed, rows in traces(args.run, args.seeds, args.push_after).items():
         first = next((i for i, r in enumerate(rows) if r["success"]), None)
         print(f"### seed {seed}: {len(rows)} calls, first success at call {first}\n")
         print("| call | primitive | params | reward | held | t | d | cos | Q(call) | Q(push) |")

@@ -606,9 +606,9 @@ def test_agent_and_peg_probes_on_a_real_run(tmp_path: Path) -> None:
     out = probe_agent.probe(run, n=64)
     assert [row["k"] for row in out["rows"]] == list(range(5))
     assert all(len(row["std"]) == 7 and min(row["std"]) > 0 for row in out["rows"])
-    rows = peg_alignment.trace(run, seed=7, push_after=0)
+    rows = peg_alignment.traces(run, [7], push_after=0)[7]
     assert rows and all(row["primitive"] == "atomic" for row in rows)
     assert all(row["params"] == [0.0, -1.0, 0.0, 0.0, 1.0] for row in rows)
     assert all(row["q"] == row["q_push"] for row in rows)
     with pytest.raises(SystemExit, match="PegInsertion's"):
-        peg_alignment.trace(lift, seed=7)
+        peg_alignment.traces(lift, [7])
