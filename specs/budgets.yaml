@@ -1,4 +1,6 @@
 # Named training budgets, applied after the baseline's overrides: `maple run SPEC --budget B`.
+# A budget's `baselines:` map gives overrides for one baseline only, applied after its
+# `overrides` (schema: maple_cli/spec/schema.py BudgetSpec).
 # paper: the spec's own settings (the paper's). quick: what `maple run specs/lift.yaml` uses.
 budgets:
   smoke:
@@ -55,19 +57,23 @@ budgets:
       CANDIDATE, under search (issue #14; docs/cpu_budget.md): MAPLE on one core of this
       2-core machine in under two hours. 256x256 networks (paper), batch 256, lr 1e-3, the
       temperatures at 3e-3, Polyak 5e-3, 1 gradient step per 2 atomic steps, a 3000-step
-      warm-up, the high-initial-entropy phase for the first 20 of 130 epochs, and no entropy
-      bonus in the critic's target (agent.backup_entropy false). 200k atomic steps, about
-      80 min per run with two runs side by side. Learns Lift and Door as it is. With
-      --set agent.gamma=0.95 --set agent.task_entropy_factor=0.75 --set
-      agent.critic_layer_norm=true also PickPlaceCan (70-80% on two seeds); not Stack,
-      PegInsertion, NutAssemblyRound, Cleanup or Wipe (docs/cpu_budget.md, "After rounds
-      23-25", which also says why those three are not in this budget yet: its overrides
-      apply to every baseline, and gamma is per call).
+      warm-up, the high-initial-entropy phase for the first 20 of 130 epochs, no entropy
+      bonus in the critic's target (agent.backup_entropy false), layer norm in the critics,
+      a task-entropy target of 0.75 log k after the phase (paper 0.5), and a discount of
+      0.95 per call for the baselines whose calls are primitives (about 0.995 per atomic
+      step); atomic and dac keep the paper's 0.99, their call being one atomic step. 200k
+      atomic steps, about 80 min per run with two runs side by side. Learns Lift and Door (100%)
+      and PickPlaceCan (80%, 70% on seeds 0, 101; 75% on 100 without the norm); not yet Stack, PegInsertion,
+      NutAssemblyRound, Cleanup or Wipe (docs/cpu_budget.md, "After rounds 23-25").
     # Why backup_entropy false: holding the task entropy near its maximum in the phase takes
     # alpha_task ~17, the bonus then inflates Q to ~1000 per call, and washing that out
     # after the phase takes ~140k updates at gamma 0.99 and tau 5e-3: the task policy
     # collapsed onto atomic/release on the critic's leftovers (search/r1). Without it, Q
     # stays on the task's scale (search/r2).
+    # Why gamma 0.95, task_entropy_factor 0.75 and critic_layer_norm: PickPlaceCan learned
+    # from scratch only with the three (rounds 9, 16, 19-21); Lift and Door keep 100% with
+    # them (round 25). gamma is per call: 0.95 per atomic step would give atomic and dac a
+    # ~20-step horizon, which the paper does not do, hence the per-baseline entries.
     overrides:
       agent:
         hidden_sizes: [256, 256]
@@ -77,6 +83,9 @@ budgets:
         alpha_lr: 3.0e-3
         tau: 5.0e-3
         backup_entropy: false
+        critic_layer_norm: true
+        task_entropy_factor: 0.75
+        gamma: 0.95
         high_entropy: {epochs: 20}
       train:
         epochs: 130
@@ -85,6 +94,9 @@ budgets:
         train_steps_per_epoch: 750
         checkpoint_every: 5
       eval: {every: 5, episodes: 10, final_episodes: 20}
+    baselines:
+      atomic: {agent: {gamma: 0.99}}
+      dac: {agent: {gamma: 0.99}}
   paper:
     description: The spec's own settings (the paper's hyperparameter table).
     overrides: {}

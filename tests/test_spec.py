@@ -282,6 +282,53 @@ def test_spec_show_uses_the_run_default_budget() -> None:
     assert paper["agent"]["lr"] == 3e-5
 
 
+@pytest.mark.parametrize("baseline", BASELINES)
+def test_the_cpu_budget_discounts_per_call_by_baseline(baseline: str) -> None:
+    """The cpu budget's gamma is per call: 0.95 where a call is a primitive, the paper's
+    0.99 where every call is one atomic step (its `baselines:` entries); the rest of the
+    budget applies to every baseline alike, and --set still has the last word."""
+    spec = load_spec(ROOT / "specs/lift.yaml", baseline, "cpu")
+    one_step_calls = baseline in ("atomic", "dac")
+    assert spec.agent.gamma == (0.99 if one_step_calls else 0.95)
+    assert spec.agent.critic_layer_norm and spec.agent.task_entropy_factor == 0.75
+    assert spec.train.epochs == 130
+    forced = load_spec(ROOT / "specs/lift.yaml", baseline, "cpu", ["agent.gamma=0.9"])
+    assert forced.agent.gamma == 0.9
+
+
+def test_a_budgets_per_baseline_entry_is_checked(tmp_path: Path) -> None:
+    """A budget's `baselines:` entry must name a known baseline and hold valid overrides:
+    each is a located one-line error, in `maple validate` and when a spec merges it."""
+    (tmp_path / "lift.yaml").write_text(LIFT.replace("{root}", str(ROOT)))
+    budgets = tmp_path / "budgets.yaml"
+    cases = {
+        "  b:\n    baselines:\n      atomc: {agent: {gamma: 0.99}}\n": (
+            r"budgets\.yaml:4:7: budgets\.b\.baselines\.atomc: unknown baseline \(known: atomic,"
+        ),
+        "  b:\n    baselines:\n      atomic: {agent: {gamma: 2}}\n": (
+            r"budgets\.yaml:4:\d+: agent\.gamma: Input should be less than or equal to 1"
+        ),
+    }
+    import re
+
+    for body, pattern in cases.items():
+        budgets.write_text("budgets:\n" + body)
+        for args in (["validate", str(budgets)], ["spec", "show", "--budget", "b"]):
+            if args[0] == "spec":
+                args = [*args[:2], str(tmp_path / "lift.yaml"), *args[2:], "--baseline", "atomic"]
+            result = maple(*args)
+            out = result.stdout + result.stderr
+            assert result.returncode == 2 and "Traceback" not in out, out
+            assert re.search(pattern, out), out
+    budgets.write_text("budgets:\n  b:\n    baselines:\n      atomic: {agent: {gamma: 0.5}}\n")
+    for baseline, gamma in (("atomic", 0.5), ("maple", 0.99)):
+        result = maple(
+            "spec", "show", str(tmp_path / "lift.yaml"), "--budget", "b", "--baseline", baseline
+        )
+        assert result.returncode == 0, result.stderr
+        assert yaml.safe_load(result.stdout)["agent"]["gamma"] == gamma
+
+
 def test_spec_show_non_atomic_and_bad_set() -> None:
     result = maple("spec", "show", "specs/peg_insertion.yaml", "--baseline", "non_atomic")
     assert result.returncode == 0, result.stderr

@@ -7,7 +7,8 @@ lists and scalars replace):
    parent not found there is looked up in the shipped specs folder, so that a spec of
    your own can say `extends: defaults.yaml` or `extends: lift.yaml` after any install);
 2. the baseline's `overrides` from `baselines.yaml`;
-3. the budget's `overrides` from `budgets.yaml`;
+3. the budget's `overrides` from `budgets.yaml`, then its `baselines:` overrides for this
+   baseline (a per-call setting such as agent.gamma can differ between MAPLE and Atomic);
 4. `--set dotted.key=VALUE` arguments, VALUE parsed as a YAML scalar or flow value.
 
 `baselines.yaml` and `budgets.yaml` are looked up beside the spec, then in the shipped
@@ -145,18 +146,41 @@ def _overrides_from_set(items: Iterable[str]) -> Located:
     return Located(data, marks)
 
 
-def _nested(named: Located, name: str, section: str, file: Path) -> Located:
-    """The `overrides` of entry `name` of a baselines/budgets file, as a Located."""
+def _nested(
+    named: Located, name: str, section: str, file: Path, key: Path_ = ("overrides",)
+) -> Located:
+    """The `overrides` of entry `name` of a baselines/budgets file (or what `key` names
+    within the entry: a budget's ("baselines", BASELINE)), as a Located; {} if absent."""
     entries = named.data.get(section) or {}
     if name not in entries:
         known = ", ".join(sorted(entries)) or "none"
         raise SpecError(
             [f"{file}:1:1: {section}: unknown {section[:-1]} '{name}' (known: {known})"]
         )
-    prefix = (section, name, "overrides")
-    data = (entries[name] or {}).get("overrides") or {}
+    data = entries[name] or {}
+    for part in key:
+        data = data.get(part) or {}
+    prefix = (section, name, *key)
     marks = {m[len(prefix) :]: v for m, v in named.marks.items() if m[: len(prefix)] == prefix}
     return Located(copy.deepcopy(data), marks)
+
+
+def _check_budget_baselines(budgets: Located, file: Path, baselines: Located) -> None:
+    """Every baseline a budget overrides by name must exist: a typo would apply nothing."""
+    known = baselines.data.get("baselines") or {}
+    errors = []
+    for budget, entry in (budgets.data.get("budgets") or {}).items():
+        for name in (entry or {}).get("baselines") or {}:
+            if name not in known:
+                mark = budgets.marks.get(
+                    ("budgets", budget, "baselines", name), Mark(str(file), 1, 1)
+                )
+                errors.append(
+                    f"{mark}: budgets.{budget}.baselines.{name}: unknown baseline "
+                    f"(known: {', '.join(sorted(known))}); fix the name or remove the entry"
+                )
+    if errors:
+        raise SpecError(errors)
 
 
 def read_sidecar(path: Path, section: str) -> Located:
@@ -240,12 +264,15 @@ def resolve_spec(
         )
     located.data.setdefault("name", path.stem)
     located.marks.setdefault(("name",), Mark(str(path), 1, 1))
-    for section, name in (("baselines", baseline), ("budgets", budget)):
-        if name is None:
-            continue
-        side = find_sidecar(path, f"{section}.yaml")
-        side_loc = read_sidecar(side, section)
-        located = merge(located, _nested(side_loc, name, section, side))
+    baselines_file = find_sidecar(path, "baselines.yaml")
+    baselines = read_sidecar(baselines_file, "baselines")
+    located = merge(located, _nested(baselines, baseline, "baselines", baselines_file))
+    if budget is not None:
+        budgets_file = find_sidecar(path, "budgets.yaml")
+        budgets = read_sidecar(budgets_file, "budgets")
+        _check_budget_baselines(budgets, budgets_file, baselines)
+        for key in (("overrides",), ("baselines", baseline)):
+            located = merge(located, _nested(budgets, budget, "budgets", budgets_file, key))
     located.data["baseline"] = baseline
     located = merge(located, _overrides_from_set(overrides))
     _absolute_library_dirs(located)
@@ -431,14 +458,23 @@ def validate_file(path: str | Path) -> str:
         if section in data:
             _validate(model, located, str(path))
             errors = []
-            for name in data[section] or {}:
-                probe = merge(
-                    Located(copy.deepcopy(_PROBE), {}), _nested(located, name, section, path)
-                )
-                try:
-                    _validate(ExperimentSpec, probe, str(path))
-                except SpecError as exc:
-                    errors.extend(exc.errors)
+            for name, entry in (data[section] or {}).items():
+                keys: list[Path_] = [("overrides",)]
+                if section == "budgets":
+                    keys += [("baselines", b) for b in (entry or {}).get("baselines") or {}]
+                for key in keys:
+                    probe = merge(
+                        Located(copy.deepcopy(_PROBE), {}),
+                        _nested(located, name, section, path, key),
+                    )
+                    try:
+                        _validate(ExperimentSpec, probe, str(path))
+                    except SpecError as exc:
+                        errors.extend(exc.errors)
+            if section == "budgets" and not errors:
+                baselines_file = find_sidecar(path, "baselines.yaml")
+                baselines = read_sidecar(baselines_file, "baselines")
+                _check_budget_baselines(located, path, baselines)
             if errors:
                 raise SpecError(errors)
             return section[:-1]

@@ -608,10 +608,18 @@ class BaselinesFile(Strict):
     baselines: dict[str, BaselineSpec]
 
 
+class BudgetSpec(BaselineSpec):
+    """A named training budget (specs/budgets.yaml): `overrides` for every baseline, then
+    `baselines`' overrides for the baseline named (why: a setting such as agent.gamma is
+    per call, and an atomic baseline's call is one atomic step where MAPLE's is 1-20)."""
+
+    baselines: dict[str, dict[str, Any]] = Field(default_factory=dict)
+
+
 class BudgetsFile(Strict):
     """Named training budgets (smoke, quick, cpu, paper) as overrides (specs/budgets.yaml)."""
 
-    budgets: dict[str, BaselineSpec]
+    budgets: dict[str, BudgetSpec]
 
 
 def network_params(
