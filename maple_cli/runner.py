@@ -31,7 +31,6 @@ import random
 import time
 import traceback
 from collections.abc import Callable
-from contextlib import nullcontext
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -609,8 +608,7 @@ class Runner:
             from maple_cli.plans import PlanDriver
 
             driver = PlanDriver(env, self.demo_plan, seed)
-        # only a recording episode needs the hook (toy environments have none)
-        with env.watching(recorder.grab) if recorder is not None else nullcontext():
+        with env.watching(recorder.grab if recorder is not None else None):
             how = _EpisodeHow(mode, episode_no, log, store, deterministic, driver)
             self._calls(env, obs, res, how)
         if res.atomic_steps:

@@ -82,6 +82,24 @@ def test_watching_calls_the_hook_per_atomic_step_and_restores_the_previous(lift)
     assert seen and lift.on_atomic_step is outer
 
 
+@pytest.mark.parametrize("toy", ["toy_pamdp.ToyPAMDP", "toy_options.TwoGoals"])
+def test_the_toy_environments_call_the_hook_per_atomic_step(toy: str) -> None:
+    """The runner's test doubles keep the hook's contract too: one call per atomic step
+    their calls report, and the hook gone after the block."""
+    import importlib
+
+    module, name = toy.split(".")
+    env = getattr(importlib.import_module(module), name)(0)
+    env.reset(seed=0)
+    seen: list[int] = []
+    steps, done = 0, False
+    with env.watching(lambda: seen.append(1)):
+        while not done:
+            _, _, done, info = env.step(0, np.zeros(env.max_param_dim))
+            steps += info["atomic_steps"]
+    assert len(seen) == steps > 0 and env.on_atomic_step is None
+
+
 def test_lift_grasp_then_reach_lifts_the_cube(lift) -> None:
     ws = lift.spec.workspace
     lift.reset(1)

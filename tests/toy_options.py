@@ -12,8 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from maple_cli.envs.watch import AtomicStepHook
 
-class TwoGoals:
+
+class TwoGoals(AtomicStepHook):
     names = ["atomic"]
     param_dims = [2]
     max_param_dim = 2
@@ -47,6 +49,7 @@ class TwoGoals:
             reward += 1.0 if self._phase == 0 else 2.0
             success = self._phase == 1
             self._phase = 1
+        self._atomic_step_done()
         done = success or self._used >= self.horizon
         info = {
             "primitive": "atomic",

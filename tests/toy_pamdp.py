@@ -12,8 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from maple_cli.envs.watch import AtomicStepHook
 
-class ToyPAMDP:
+
+class ToyPAMDP(AtomicStepHook):
     """PrimitiveEnv of the two-primitive target task (no simulator)."""
 
     names = ["miss", "hit"]
@@ -49,6 +51,8 @@ class ToyPAMDP:
         hit = name == "hit" and not discard
         reward = float(1.0 - np.abs(x - self._target).sum()) if hit else 0.0
         success = hit and float(np.abs(x - self._target).sum()) < 0.1
+        for _ in range(cost):
+            self._atomic_step_done()
         done = hit or discard or self._used >= self.horizon
         info = {
             "primitive": name,

@@ -9,21 +9,19 @@ that ends past the horizon is executed in full, marked `discard`, and ends the e
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
-
 import numpy as np
 
 from maple_cli.control import ArmController
 from maple_cli.envs import affordance
 from maple_cli.envs.lean_loop import LeanLoop, LeanLoopUnsupported
+from maple_cli.envs.watch import AtomicStepHook
 from maple_cli.primitives.interpreter import ProgramRun, bind, reached_point
 from maple_cli.spec import SpecError
 from maple_cli.spec.primitive import PrimitiveSpec
 from maple_cli.spec.schema import ExperimentSpec
 
 
-class PrimitiveEnv:
+class PrimitiveEnv(AtomicStepHook):
     """A robosuite task driven through a library of behavior primitives."""
 
     def __init__(self, spec: ExperimentSpec, env, library: list[PrimitiveSpec]) -> None:
@@ -70,9 +68,9 @@ class PrimitiveEnv:
             None if g is None else np.asarray(g.threshold, dtype=float) for g in self._groups
         ]
         self.record_objects = spec.logging.atomic_poses
-        self.on_atomic_step: Callable[[], None] | None = None
-        """Called after every atomic step (video capture); `calls`, `call_name` and
-        `atomic_step` then say which call and step it is."""
+        self.on_atomic_step = None
+        """Called after every atomic step (video capture; set it with `watching`): `calls`,
+        `call_name` and `atomic_step` then say which call and step it is."""
         self.steps_used = 0
         self.calls = 0
         """Calls finished in this episode (the running call's index, from 0)."""
@@ -168,8 +166,7 @@ class PrimitiveEnv:
                 for name, p in env.maple_points().items():
                     objects.setdefault(name, []).append([float(v) for v in p])
             self.atomic_step = self.steps_used + steps
-            if self.on_atomic_step is not None:
-                self.on_atomic_step()
+            self._atomic_step_done()
         prim_success = run.done or run.next_action() is None
         self._obs_dict = obs
         self.steps_used += steps
@@ -195,17 +192,6 @@ class PrimitiveEnv:
         }
         total = float(reward) - self._aff_scale * (1.0 - score)
         return self._last_obs, total, done, info
-
-    @contextmanager
-    def watching(self, hook: Callable[[], None] | None) -> Iterator[None]:
-        """`on_atomic_step = hook` for the block (None: no hook), the previous hook back
-        after it (also on an error), so that a recorder or a check never outlives the
-        episode it watches."""
-        previous, self.on_atomic_step = self.on_atomic_step, hook
-        try:
-            yield
-        finally:
-            self.on_atomic_step = previous
 
     def close(self) -> None:
         self.env.close()
