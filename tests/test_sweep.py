@@ -233,17 +233,18 @@ def ray_cluster():
         ray.shutdown()
 
 
-@pytest.mark.timeout(600)  # Ray nices its workers: under load this once took over 300 s
+@pytest.mark.timeout(900)  # Ray nices its workers: under load a tiny run took ~380 s
 def test_ray_sweep_on_a_real_local_cluster(ray_cluster: str, tmp_path: Path) -> None:
-    """Two specs, two seeds, two workers: half the local pool's grid, since Ray nices its
-    workers and on a machine busy with training runs each tiny run took ~230 s."""
+    """One spec, two seeds, two workers: one round of runs, since Ray nices its workers and
+    on a machine busy with two training runs each tiny run took 230-380 s (a grid of four
+    took two rounds and overran the timeout)."""
     runs = tmp_path / "runs"
-    grid = [LIFT, STACK, "--baselines", "maple", "--seeds", "0-1", "--workers", "2"]
+    grid = [LIFT, "--baselines", "maple", "--seeds", "0-1", "--workers", "2"]
     res = sweep(*grid, "--backend", "ray", "--address", ray_cluster, "--runs-dir", str(runs),
-                *TINY)  # fmt: skip
+                *TINY, timeout=800)  # fmt: skip
     assert res.returncode == 0, res.stderr[-3000:]
     doc = json.loads((runs / "sweep.json").read_text())
-    assert doc["backend"] == "ray" and doc["summary"]["done"] == 4
+    assert doc["backend"] == "ray" and doc["summary"]["done"] == 2
     for key, e in manifest(runs).items():
         assert e["state"] == "done" and e["host"], e
         assert run_json(runs, key)["status"] == "done"
