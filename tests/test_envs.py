@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from toy_options import TwoGoals
+from toy_pamdp import ToyPAMDP
 
 from maple_cli.envs import build_env
 from maple_cli.spec.loader import load_spec
@@ -82,14 +84,11 @@ def test_watching_calls_the_hook_per_atomic_step_and_restores_the_previous(lift)
     assert seen and lift.on_atomic_step is outer
 
 
-@pytest.mark.parametrize("toy", ["toy_pamdp.ToyPAMDP", "toy_options.TwoGoals"])
-def test_the_toy_environments_call_the_hook_per_atomic_step(toy: str) -> None:
+@pytest.mark.parametrize("toy", [ToyPAMDP, TwoGoals])
+def test_the_toy_environments_call_the_hook_per_atomic_step(toy: type) -> None:
     """The runner's test doubles keep the hook's contract too: one call per atomic step
     their calls report, and the hook gone after the block."""
-    import importlib
-
-    module, name = toy.split(".")
-    env = getattr(importlib.import_module(module), name)(0)
+    env = toy(0)
     env.reset(seed=0)
     seen: list[int] = []
     steps, done = 0, False
