@@ -23,17 +23,17 @@ budgets:
       Sized for a laptop CPU (2 cores, one torch thread): 128x128 networks, batch 256,
       learning rate 1e-3 and Polyak rate 5e-3, 1 gradient step per 6 atomic steps (paper:
       1 per 3), a 3000-step warm-up, the high-initial-entropy phase for the first 15 of
-      40 epochs (paper: 200 of 1000). 63k atomic steps, about 10 min here (21 min with task.control_loop:
-      robosuite). Measured (seed
-      0, bench/results/learn_lift/learn_lift.json): maple first >= 80% at 54k steps (90%), final 75%
-      over 20 episodes; atomic 0% at 52k steps, final 60%.
+      40 epochs (paper: 200 of 1000). 63k atomic steps, about 10 min here (21 min with
+      task.control_loop: robosuite). Measured (seed 0,
+      bench/results/learn_lift/learn_lift.json): maple first >= 80% at 54k steps (90%),
+      final 75% over 20 episodes; atomic 0% at 52k steps, final 60%.
     # Why lr 1e-3: the temperatures move about lr (in log alpha) per Adam step, and the
     # paper's schedule gives them 200k steps; this budget has 10k. At lr 3e-4 the task
     # policy collapsed onto the unpenalised primitives (atomic, release) before alpha_task
     # could hold its target, and alpha_param fell too slowly for the grasp head to narrow
     # (its mean sat on the cube, its std stayed ~0.9, so grasps kept paying the
-    # affordance penalty). Measured: bench/results/superseded/learn_lift_v1.json (lr 3e-4, phase on),
-    # learn_lift_v2.json (+ reward_scale 0.1), learn_lift_v3.json (phase off).
+    # affordance penalty). Measured: bench/results/superseded/learn_lift_v1.json (lr 3e-4,
+    # phase on), learn_lift_v2.json (+ reward_scale 0.1), learn_lift_v3.json (phase off).
     # With the temperatures on their own rate (agent.alpha_lr 1e-3), lr 3e-4 reached >= 80%
     # on seed 0 (90% final; 5% without alpha_lr) but not on seeds 1 and 2, and lr 3e-5 stayed at 0%
     # (bench/results/lr_study/learn_lift_lr*_alr1e-3.json), so quick keeps lr 1e-3.
@@ -62,9 +62,10 @@ budgets:
       a task-entropy target of 0.75 log k after the phase (paper 0.5), and a discount of
       0.95 per call for the baselines whose calls are primitives (about 0.995 per atomic
       step); atomic and dac keep the paper's 0.99, their call being one atomic step. 200k
-      atomic steps, about 80 min per run with two runs side by side. Learns Lift and Door (100%)
-      and PickPlaceCan (80%, 70% on seeds 0, 101; 75% on 100 without the norm); not yet Stack, PegInsertion,
-      NutAssemblyRound, Cleanup or Wipe (docs/cpu_budget.md, "After rounds 23-25").
+      atomic steps, about 80-105 min per run with two runs side by side. Learns Lift and
+      Door (100%) and PickPlaceCan (95/80/70% on seeds 1/0/101); not yet Stack,
+      PegInsertion, NutAssemblyRound, Cleanup or Wipe (docs/cpu_budget.md, "Where this
+      stands").
     # Why backup_entropy false: holding the task entropy near its maximum in the phase takes
     # alpha_task ~17, the bonus then inflates Q to ~1000 per call, and washing that out
     # after the phase takes ~140k updates at gamma 0.99 and tau 5e-3: the task policy

@@ -320,6 +320,13 @@ def test_a_budgets_per_baseline_entry_is_checked(tmp_path: Path) -> None:
             out = result.stdout + result.stderr
             assert result.returncode == 2 and "Traceback" not in out, out
             assert re.search(pattern, out), out
+    both = "      atomc: {agent: {gamma: 0.99}}\n      atomic: {agent: {gamma: 2}}\n"
+    budgets.write_text("budgets:\n  b:\n    baselines:\n" + both)
+    result = maple("validate", str(budgets))  # both problems at once, one line each
+    out = result.stdout + result.stderr
+    assert result.returncode == 2 and "Traceback" not in out, out
+    assert re.search(r"budgets\.yaml:4:7: budgets\.b\.baselines\.atomc: unknown", out), out
+    assert re.search(r"budgets\.yaml:5:\d+: agent\.gamma: Input should be less", out), out
     budgets.write_text("budgets:\n  b:\n    baselines:\n      atomic: {agent: {gamma: 0.5}}\n")
     for baseline, gamma in (("atomic", 0.5), ("maple", 0.99)):
         result = maple(

@@ -68,9 +68,8 @@ class PrimitiveEnv(AtomicStepHook):
             None if g is None else np.asarray(g.threshold, dtype=float) for g in self._groups
         ]
         self.record_objects = spec.logging.atomic_poses
-        self.on_atomic_step = None
-        """Called after every atomic step (video capture; set it with `watching`): `calls`,
-        `call_name` and `atomic_step` then say which call and step it is."""
+        # `on_atomic_step` (AtomicStepHook) is called after every atomic step: `calls`,
+        # `call_name` and `atomic_step` then say which call and step it is.
         self.steps_used = 0
         self.calls = 0
         """Calls finished in this episode (the running call's index, from 0)."""

@@ -471,10 +471,12 @@ def validate_file(path: str | Path) -> str:
                         _validate(ExperimentSpec, probe, str(path))
                     except SpecError as exc:
                         errors.extend(exc.errors)
-            if section == "budgets" and not errors:
-                baselines_file = find_sidecar(path, "baselines.yaml")
-                baselines = read_sidecar(baselines_file, "baselines")
-                _check_budget_baselines(located, path, baselines)
+            if section == "budgets":
+                baselines = read_sidecar(find_sidecar(path, "baselines.yaml"), "baselines")
+                try:
+                    _check_budget_baselines(located, path, baselines)
+                except SpecError as exc:
+                    errors.extend(exc.errors)
             if errors:
                 raise SpecError(errors)
             return section[:-1]
