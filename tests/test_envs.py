@@ -224,6 +224,35 @@ def test_bad_task_names_are_spec_errors(override: str, message: str) -> None:
         build_env(spec)
 
 
+def test_stacks_release_bonus_pays_only_a_released_stack() -> None:
+    """task.kwargs.release_bonus (the original code's Stack bonus, a labelled option) adds
+    bonus x reward_scale / 2 to the steps where cubeA rests on cubeB released, and nothing
+    elsewhere: the same plan episode, with and without it."""
+    from maple_cli.plans import load_plan, run_episode
+
+    runs = []
+    for kwargs in ("{}", "{release_bonus: 2.0}"):
+        env = build_env(load_spec(ROOT / "specs/stack.yaml", overrides=[f"task.kwargs={kwargs}"]))
+        plan = load_plan(ROOT / "specs/plans/stack.yaml", env)
+        runs.append(run_episode(env, plan, 1, keep_calls=True).calls)
+        env.close()
+    base, bonus = runs
+    assert [c["task_success"] for c in base] == [c["task_success"] for c in bonus]
+    assert any(c["task_success"] for c in base)
+    for b, w in zip(base, bonus, strict=True):
+        extra = 2.0 * 5.0 / 2 if b["task_success"] else 0.0
+        assert w["task_reward"] == pytest.approx(b["task_reward"] + extra)
+
+
+@pytest.mark.parametrize("value", ["abc", "-1", "true", "[2]"])
+def test_a_bad_release_bonus_is_a_spec_error(value: str) -> None:
+    from maple_cli.spec import SpecError
+
+    spec = load_spec(ROOT / "specs/stack.yaml", overrides=[f"task.kwargs.release_bonus={value}"])
+    with pytest.raises(SpecError, match="task.kwargs.release_bonus: .* is not a number in"):
+        build_env(spec)
+
+
 def test_a_task_of_your_own_is_imported_by_module(tmp_path: Path, monkeypatch) -> None:
     """task.module imports a user's task; it is then listed and built like a built-in one."""
     from maple_cli.envs.factory import known_tasks

@@ -6,7 +6,8 @@ for keypoints and plans) and `maple_yaws()` (object yaw about world z). Where ro
 has no constructor argument for a reference setting, the subclass sets it:
 - Lift: table offset (-0.075, 0, 0.8) (robosuite hard-codes (0, 0, 0.8)); cube half-size
   exactly 0.02 (robosuite draws 0.020..0.022); spawn +-0.03 (as robosuite).
-- Stack: table offset (-0.075, 0, 0.8); cubes 0.02 / 0.025 and spawn +-0.08 (as robosuite).
+- Stack: table offset (-0.075, 0, 0.8); cubes 0.02 / 0.025 and spawn +-0.08 (as robosuite);
+  the original code's release bonus only as a labelled option (`task.kwargs.release_bonus`).
 - NutAssemblyRound: pegs moved from robosuite's x = 0.23 to the reference's x = 0.05
   (y = +-0.1), inside the table-top workspace bounds, and 5 cm lower (body z 0.80, top at
   0.90 instead of 0.95) so that a nut held at the reach bounds' top (z 0.95) clears them.
@@ -42,6 +43,7 @@ from robosuite.utils.placement_samplers import UniformRandomSampler
 
 from maple_cli.envs.lean_task import LeanTaskCode
 from maple_cli.envs.table_task import table_arena
+from maple_cli.spec import SpecError
 
 TABLE_OFFSET = (-0.075, 0.0, 0.8)
 """Reference table offset of the table-top tasks (the original fork's `table_offset`)."""
@@ -127,10 +129,38 @@ class MapleLift(MapleTask, Lift):
 
 
 class MapleStack(MapleTask, Stack):
-    """Stack with the reference table offset (robosuite's cubes and spawn range)."""
+    """Stack with the reference table offset (robosuite's cubes and spawn range).
+
+    `release_bonus` (a `task.kwargs` entry, default 0: robosuite's reward as is) adds to the
+    stacking stage (2.0 before the reward_scale / 2 scaling) when cubeA rests on cubeB
+    released: the original code's 2.0 makes a released stack pay 4.0 against the hover's
+    1.5 (here 2.0 against 1.5). Beyond this project's tasks, for a labelled run only: with
+    it a step pays up to reward_scale x (2 + bonus) / 2, so the 0-100 episode score is no
+    longer bounded by 100 (docs/fidelity.md)."""
 
     point_names = ("cubeA", "cubeB")
     yaw_names = ("cubeA", "cubeB")
+
+    def __init__(self, *args, release_bonus: float = 0.0, **kwargs) -> None:
+        if (
+            isinstance(release_bonus, bool)
+            or not isinstance(release_bonus, int | float)
+            or not 0.0 <= release_bonus <= 100.0
+        ):
+            raise SpecError(
+                [
+                    f"task.kwargs.release_bonus: {release_bonus!r} is not a number in "
+                    "[0, 100]; the original code's is 2.0, 0 (the default) keeps robosuite's"
+                ]
+            )
+        self.release_bonus = float(release_bonus)
+        super().__init__(*args, **kwargs)
+
+    def staged_rewards(self) -> tuple[float, float, float]:
+        r_reach, r_lift, r_stack = super().staged_rewards()
+        if r_stack > 0:  # stacked, released: robosuite's success test too (r_stack > 0)
+            r_stack += self.release_bonus
+        return r_reach, r_lift, r_stack
 
     def _load_model(self) -> None:
         self.table_offset = np.array(TABLE_OFFSET)
