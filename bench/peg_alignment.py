@@ -8,7 +8,9 @@ held, the peg's (t, d, cos) against the hole after the call (success: |t| <= 0.0
 takes d under ~0.01), and the critic's min-Q, at the state the call starts from, of the
 call made and of PUSH (an atomic call straight along the hole's axis, world -y, gripper
 closed). `--push-after K` makes every call from the K-th on that push: what a straight
-push from the policy's own state would have earned. Written to tell a policy that never
+push from the policy's own state would have earned. `--fix dyaw=0 [grip=1 ...]` sets those
+entries of the policy's own atomic calls (the counterfactual that tells which entry turns
+the peg away from the axis, round 28). Written to tell a policy that never
 aligns the peg from one that aligns it and never pushes it in (issue #14, round 22). Give
 seeds outside the run's evaluation seeds (drawn from SeedSequence([seed, 1]); small
 integers are not among them).
@@ -34,7 +36,15 @@ def min_q(agent, obs: np.ndarray, a: int, x: np.ndarray) -> float:
     return float(q.min())
 
 
-def traces(folder: Path, seeds: list[int], push_after: int | None = None) -> dict[int, list]:
+ATOMIC_ENTRIES = ("dx", "dy", "dz", "dyaw", "grip")  # the position_yaw controller's action
+
+
+def traces(
+    folder: Path,
+    seeds: list[int],
+    push_after: int | None = None,
+    fix: dict[str, float] | None = None,
+) -> dict[int, list]:
     """One deterministic episode of the run's last checkpoint per seed; one row per call.
     The checkpoint is read and the task built once for all seeds."""
     spec, agent, _ = load_agent(folder)
@@ -44,6 +54,7 @@ def traces(folder: Path, seeds: list[int], push_after: int | None = None) -> dic
     atomic = env.names.index("atomic")
     push = np.zeros(env.max_param_dim, dtype=np.float32)
     push[[1, env.param_dims[atomic] - 1]] = -1.0, 1.0  # dy = -1, gripper closed
+    fixed = {ATOMIC_ENTRIES.index(name): value for name, value in (fix or {}).items()}
     out: dict[int, list] = {}
     try:
         for seed in seeds:
@@ -53,6 +64,9 @@ def traces(folder: Path, seeds: list[int], push_after: int | None = None) -> dic
                 a, x = agent.act(obs, call, deterministic=True)
                 if push_after is not None and call >= push_after:
                     a, x = atomic, push
+                elif a == atomic and fixed:
+                    x = x.copy()
+                    x[list(fixed)] = list(fixed.values())
                 q, q_push = min_q(agent, obs, a, x), min_q(agent, obs, atomic, push)
                 obs, r, done, info = env.step(a, x)
                 t, d, cos = env.env.alignment()
@@ -77,15 +91,33 @@ def traces(folder: Path, seeds: list[int], push_after: int | None = None) -> dic
     return out
 
 
+def entry_value(text: str) -> tuple[str, float]:
+    """`dyaw=0` -> ("dyaw", 0.0), for --fix."""
+    name, _, value = text.partition("=")
+    if name not in ATOMIC_ENTRIES or not value:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: give ENTRY=VALUE, ENTRY one of {ATOMIC_ENTRIES}"
+        )
+    return name, float(value)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("run", type=Path)
     ap.add_argument("--seeds", type=int, nargs="+", default=[7])
     ap.add_argument("--push-after", type=int, help="push along the axis from this call on")
+    ap.add_argument(
+        "--fix",
+        nargs="+",
+        default=[],
+        type=entry_value,
+        metavar="ENTRY=VALUE",
+        help=f"set entries ({', '.join(ATOMIC_ENTRIES)}) of the policy's atomic calls",
+    )
     ap.add_argument("--calls", type=int, default=None, help="print only the first N calls")
     args = ap.parse_args()
     torch.set_num_threads(1)
-    for seed, rows in traces(args.run, args.seeds, args.push_after).items():
+    for seed, rows in traces(args.run, args.seeds, args.push_after, dict(args.fix)).items():
         first = next((i for i, r in enumerate(rows) if r["success"]), None)
         print(f"### seed {seed}: {len(rows)} calls, first success at call {first}\n")
         print("| call | primitive | params | reward | held | t | d | cos | Q(call) | Q(push) |")

@@ -4,6 +4,7 @@ section, and every output format."""
 
 from __future__ import annotations
 
+import argparse
 import csv
 import io
 import json
@@ -595,7 +596,8 @@ def test_agent_and_peg_probes_on_a_real_run(tmp_path: Path) -> None:
     """bench/probe_agent.py and bench/peg_alignment.py on a real (short) PegInsertion run:
     a row per primitive with a positive noise per parameter dimension; with --push-after 0
     every call is the straight push (dy -1, gripper closed), so the critic's Q of the call
-    made is Q(push); and a run of another task is refused."""
+    made is Q(push); with --fix the named entries of every atomic call are the given values;
+    and a run of another task is refused."""
     sys.path.insert(0, str(ROOT / "bench"))
     try:
         import peg_alignment
@@ -610,5 +612,11 @@ def test_agent_and_peg_probes_on_a_real_run(tmp_path: Path) -> None:
     assert rows and all(row["primitive"] == "atomic" for row in rows)
     assert all(row["params"] == [0.0, -1.0, 0.0, 0.0, 1.0] for row in rows)
     assert all(row["q"] == row["q_push"] for row in rows)
+    only_atomic = smoke_run("peg_insertion", tmp_path / "atomic", ["library.names=[atomic]"])
+    fixed = peg_alignment.traces(only_atomic, [7], fix={"dyaw": 0.0, "dx": 0.5})[7]
+    assert fixed and all(r["params"][0] == 0.5 and r["params"][3] == 0.0 for r in fixed)
+    assert peg_alignment.entry_value("dyaw=0") == ("dyaw", 0.0)
+    with pytest.raises(argparse.ArgumentTypeError, match="ENTRY=VALUE"):
+        peg_alignment.entry_value("yaw=0")
     with pytest.raises(SystemExit, match="PegInsertion's"):
         peg_alignment.traces(lift, [7])
