@@ -63,8 +63,8 @@ budgets:
       0.95 per call for the baselines whose calls are primitives (about 0.995 per atomic
       step); atomic and dac keep the paper's 0.99, their call being one atomic step. 200k
       atomic steps, about 80-105 min per run with two runs side by side. Learns Lift and
-      Door (100%) and PickPlaceCan (95/80/70% on seeds 1/0/101); PegInsertion 30% (seed
-      0, first successes at 127k steps); not yet Stack, NutAssemblyRound, Cleanup or Wipe
+      Door (100%) and PickPlaceCan (95/80/70% on seeds 1/0/101); PegInsertion 30/0/85%
+      (seeds 0/1/2: found at 127k, never, 88k steps); not yet Stack, NutAssemblyRound, Cleanup or Wipe
       (docs/cpu_budget.md, round 28 and "Where this stands").
     # Why backup_entropy false: holding the task entropy near its maximum in the phase takes
     # alpha_task ~17, the bonus then inflates Q to ~1000 per call, and washing that out
