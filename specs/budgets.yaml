@@ -62,8 +62,8 @@ budgets:
       a task-entropy target of 0.75 log k after the phase (paper 0.5), and a discount of
       0.95 per call for the baselines whose calls are primitives (about 0.995 per atomic
       step); atomic and dac keep the paper's 0.99, their call being one atomic step. 200k
-      atomic steps, about 80-105 min per run with two runs side by side. Learns Lift and
-      Door (100%) and PickPlaceCan (95/80/70% on seeds 1/0/101); PegInsertion 30/0/85%
+      atomic steps; measured with two runs side by side: MAPLE 96-124 min per run (the
+      table's cells), Atomic 49-59. Learns Lift and Door (100%) and PickPlaceCan (95/80/70% on seeds 1/0/101); PegInsertion 30/0/85%
       (seeds 0/1/2: found at 127k, never, 88k steps); not yet Stack, NutAssemblyRound, Cleanup or Wipe
       (docs/cpu_budget.md, round 28 and "Where this stands"). Atomic under it (seed 0):
       Lift 100% (seed 1 too), Door 0%, PegInsertion 0%.
