@@ -23,9 +23,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from probe_agent import load_agent
-
-from maple_cli.envs.factory import build_env
+from probe_agent import greedy_episodes
 
 
 def min_q(agent, obs: np.ndarray, a: int, x: np.ndarray) -> float:
@@ -39,56 +37,44 @@ def min_q(agent, obs: np.ndarray, a: int, x: np.ndarray) -> float:
 ATOMIC_ENTRIES = ("dx", "dy", "dz", "dyaw", "grip")  # the position_yaw controller's action
 
 
+def push_call(env) -> tuple[int, np.ndarray]:
+    """PUSH: an atomic call straight along the hole's axis (dy = -1), gripper closed."""
+    atomic = env.names.index("atomic")
+    push = np.zeros(env.max_param_dim, dtype=np.float32)
+    push[[1, env.param_dims[atomic] - 1]] = -1.0, 1.0
+    return atomic, push
+
+
 def traces(
     folder: Path,
     seeds: list[int],
     push_after: int | None = None,
     fix: dict[str, float] | None = None,
 ) -> dict[int, list]:
-    """One deterministic episode of the run's last checkpoint per seed; one row per call.
-    The checkpoint is read and the task built once for all seeds."""
-    spec, agent, _ = load_agent(folder)
-    if spec.task.env != "PegInsertion":
-        raise SystemExit(f"error: {folder}: a {spec.task.env} run; this probe is PegInsertion's")
-    env = build_env(spec)
-    atomic = env.names.index("atomic")
-    push = np.zeros(env.max_param_dim, dtype=np.float32)
-    push[[1, env.param_dims[atomic] - 1]] = -1.0, 1.0  # dy = -1, gripper closed
+    """One deterministic episode of the run's last checkpoint per seed; one row per call."""
     fixed = {ATOMIC_ENTRIES.index(name): value for name, value in (fix or {}).items()}
-    out: dict[int, list] = {}
-    try:
-        for seed in seeds:
-            rows = out[seed] = []
-            obs = env.reset(seed)
-            for call in range(spec.agent.max_calls):
-                a, x = agent.act(obs, call, deterministic=True)
-                if push_after is not None and call >= push_after:
-                    a, x = atomic, push
-                elif a == atomic and fixed:
-                    x = x.copy()
-                    x[list(fixed)] = list(fixed.values())
-                q, q_push = min_q(agent, obs, a, x), min_q(agent, obs, atomic, push)
-                obs, r, done, info = env.step(a, x)
-                t, d, cos = env.env.alignment()
-                rows.append(
-                    {
-                        "primitive": env.names[a],
-                        "params": [round(float(v), 2) for v in x[: env.param_dims[a]]],
-                        "reward": float(r),
-                        "held": bool(env.env.handle_grasped()),
-                        "t": t,
-                        "d": d,
-                        "cos": cos,
-                        "q": q,
-                        "q_push": q_push,
-                        "success": env.task_success(),
-                    }
-                )
-                if done or info.get("discard"):
-                    break
-    finally:
-        env.close()
-    return out
+
+    def override(env, call: int, a: int, x: np.ndarray) -> tuple[int, np.ndarray]:
+        atomic, push = push_call(env)
+        if push_after is not None and call >= push_after:
+            return atomic, push
+        if a == atomic and fixed:
+            x = x.copy()
+            x[list(fixed)] = list(fixed.values())
+        return a, x
+
+    def row(env, agent, obs: np.ndarray, a: int, x: np.ndarray) -> dict:
+        t, d, cos = env.env.alignment()
+        return {
+            "held": bool(env.env.handle_grasped()),
+            "t": t,
+            "d": d,
+            "cos": cos,
+            "q": min_q(agent, obs, a, x),
+            "q_push": min_q(agent, obs, *push_call(env)),
+        }
+
+    return greedy_episodes(folder, "PegInsertion", seeds, row, override)
 
 
 def entry_value(text: str) -> tuple[str, float]:

@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +25,7 @@ import torch
 from maple_cli import run_folder as rf
 from maple_cli.agents import make_agent
 from maple_cli.agents.networks import tanh_gaussian
+from maple_cli.envs.factory import build_env
 from maple_cli.runner import saved_spec
 
 
@@ -44,6 +46,49 @@ def load_agent(folder: Path):
     )
     agent.load_state_dict(state["agent"])
     return spec, agent, state
+
+
+def greedy_episodes(
+    folder: Path,
+    env_name: str,
+    seeds: list[int],
+    row: Callable[..., dict],
+    override: Callable[..., tuple] | None = None,
+) -> dict[int, list[dict]]:
+    """One deterministic episode of a run's last checkpoint per seed, one row per call:
+    primitive, used parameters, reward and task success, plus what `row(env, agent, obs, a,
+    x)` returns after the call (`obs`: the state the call started from). `override(env,
+    call, a, x) -> (a, x)` may replace the policy's call before it is made. The checkpoint
+    is read and the task built once for all seeds; a run of another task is refused."""
+    spec, agent, _ = load_agent(folder)
+    if spec.task.env != env_name:
+        raise SystemExit(f"error: {folder}: a {spec.task.env} run; this probe is {env_name}'s")
+    env = build_env(spec)
+    out: dict[int, list[dict]] = {}
+    try:
+        for seed in seeds:
+            rows = out[seed] = []
+            obs = env.reset(seed)
+            for call in range(spec.agent.max_calls):
+                a, x = agent.act(obs, call, deterministic=True)
+                if override is not None:
+                    a, x = override(env, call, a, x)
+                before = obs
+                obs, r, done, info = env.step(a, x)
+                rows.append(
+                    {
+                        "primitive": env.names[a],
+                        "params": [round(float(v), 2) for v in x[: env.param_dims[a]]],
+                        "reward": float(r),
+                        **row(env, agent, before, a, x),
+                        "success": env.task_success(),
+                    }
+                )
+                if done or info.get("discard"):
+                    break
+    finally:
+        env.close()
+    return out
 
 
 def probe(folder: Path, n: int, samples: int = 8) -> dict:

@@ -592,14 +592,16 @@ def test_health_names_a_seed_recorded_twice(tmp_path: Path) -> None:
     ]
 
 
-def test_agent_and_peg_probes_on_a_real_run(tmp_path: Path) -> None:
+def test_agent_peg_and_door_probes_on_real_runs(tmp_path: Path) -> None:
     """bench/probe_agent.py and bench/peg_alignment.py on a real (short) PegInsertion run:
     a row per primitive with a positive noise per parameter dimension; with --push-after 0
     every call is the straight push (dy -1, gripper closed), so the critic's Q of the call
-    made is Q(push); with --fix the named entries of every atomic call are the given values;
-    and a run of another task is refused."""
+    made is Q(push); with --fix the named entries of every atomic call are the given values.
+    bench/door_latch.py on a real Door run: the hinge it reads is the one robosuite's
+    success test reads (open past 0.3 rad). A run of another task is refused by both."""
     sys.path.insert(0, str(ROOT / "bench"))
     try:
+        import door_latch
         import peg_alignment
         import probe_agent
     finally:
@@ -620,3 +622,11 @@ def test_agent_and_peg_probes_on_a_real_run(tmp_path: Path) -> None:
         peg_alignment.entry_value("yaw=0")
     with pytest.raises(SystemExit, match="PegInsertion's"):
         peg_alignment.traces(lift, [7])
+    door = door_latch.traces(smoke_run("door", tmp_path), [7, 8])
+    assert sorted(door) == [7, 8] and all(door.values())
+    for rows in door.values():
+        assert all(r["success"] == (r["hinge"] > 0.3) for r in rows)
+        assert all(0 <= r["dist"] < 1 and abs(r["latch"]) < 3.2 for r in rows)
+        assert door_latch.summary(rows).startswith(f"{len(rows)} calls")
+    with pytest.raises(SystemExit, match="Door's"):
+        door_latch.traces(lift, [7])
