@@ -630,3 +630,19 @@ def test_agent_peg_and_door_probes_on_real_runs(tmp_path: Path) -> None:
         assert door_latch.summary(rows).startswith(f"{len(rows)} calls")
     with pytest.raises(SystemExit, match="Door's"):
         door_latch.traces(lift, [7])
+
+
+def test_readme_shows_the_committed_tables_report() -> None:
+    """The success table in the README is what `maple report bench/results/table --paper`
+    prints from the committed records: a record added without re-pasting the table fails
+    here (paste the table of `maple report bench/results/table --paper --format markdown`)."""
+    from maple_cli.report.render import to_markdown
+
+    runs, warnings = load_runs(ROOT / "bench/results/table")
+    md = to_markdown(build_report(runs, ROOT / "bench/results/table", warnings, paper=True), [])
+    lines = md.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith("| Method"))
+    end = lines.index("", start)
+    table = "\n".join(lines[start:end])
+    assert table.count("\n") >= 3
+    assert table in (ROOT / "README.md").read_text(encoding="utf-8")
