@@ -8,8 +8,11 @@ evaluation window they fall in): each primitive's share of the calls, its mean a
 score and how often it scored above 0.5, how many training episodes succeeded, and the mean
 reward of the calls with reward_scale * r / (1 - gamma): what Q would be if the policy kept
 earning that reward per call forever (the time-limit bootstrap's view), to hold the critic's Q mean
-against (a Q far above it, with no successes, is the critic overestimating).
-A compact record without episode logs gives the first table only.
+against (a Q far above it, with no successes, is the critic overestimating). Then, per
+window, the mean and std of the atomic calls' parameters ([-1, 1], in the controller's
+order: dx, dy, dz, [dyaw,] grip): where the atomic head points, which on PegInsertion
+separates the seeds that find the insertion (dy < 0, toward the hole) from those that do
+not (round 31). A compact record without episode logs gives the first table only.
 """
 
 from __future__ import annotations
@@ -20,9 +23,14 @@ import sys
 from collections import defaultdict
 from pathlib import Path
 
+import numpy as np
+
 from maple_cli import run_folder as rf
 from maple_cli.logging.readers import read_calls, read_episodes
 from maple_cli.runner import saved_spec
+
+ATOMIC_NAMES = {5: ["dx", "dy", "dz", "dyaw", "grip"], 4: ["dx", "dy", "dz", "grip"]}
+"""The atomic action's entries by its size: position_yaw and position (maple_cli.control)."""
 
 
 def metrics_table(rows: list[dict]) -> list[str]:
@@ -44,13 +52,8 @@ def metrics_table(rows: list[dict]) -> list[str]:
     return out
 
 
-def training_table(run: Path, eval_epochs: list[int], gamma: float, scale: float) -> list[str]:
-    """Per window of epochs ending at each evaluation: primitive shares and scores."""
-    calls = [c for c in read_calls(run, ("train",)) if not c.get("discard")]
-    episodes = read_episodes(run, ("train",)).episodes
-    if not calls:
-        return ["(no training calls logged)"]
-    names = sorted({c["primitive"] for c in calls})
+def windows(eval_epochs: list[int]):
+    """epoch -> the evaluation epoch whose window (since the previous evaluation) holds it."""
 
     def window(epoch: int) -> int:
         for e in eval_epochs:
@@ -58,6 +61,17 @@ def training_table(run: Path, eval_epochs: list[int], gamma: float, scale: float
                 return e
         return eval_epochs[-1] if eval_epochs else epoch
 
+    return window
+
+
+def training_table(run: Path, eval_epochs: list[int], gamma: float, scale: float) -> list[str]:
+    """Per window of epochs ending at each evaluation: primitive shares and scores."""
+    calls = [c for c in read_calls(run, ("train",)) if not c.get("discard")]
+    episodes = read_episodes(run, ("train",)).episodes
+    if not calls:
+        return ["(no training calls logged)"]
+    names = sorted({c["primitive"] for c in calls})
+    window = windows(eval_epochs)
     by_w: dict[int, list[dict]] = defaultdict(list)
     for c in calls:
         by_w[window(int(c.get("epoch", 0)))].append(c)
@@ -94,6 +108,26 @@ def training_table(run: Path, eval_epochs: list[int], gamma: float, scale: float
     return out
 
 
+def atomic_table(run: Path, eval_epochs: list[int]) -> list[str]:
+    """Per window: how many training calls were atomic, and their parameters' mean (std)."""
+    window = windows(eval_epochs)
+    by_w: dict[int, list[list[float]]] = defaultdict(list)
+    for c in read_calls(run, ("train",)):
+        if c["primitive"] == "atomic" and not c.get("discard"):
+            by_w[window(int(c.get("epoch", 0)))].append(c["params"])
+    if not by_w:
+        return ["(no atomic training calls logged)"]
+    dim = len(next(iter(by_w.values()))[0])
+    names = ATOMIC_NAMES.get(dim, [f"x{i}" for i in range(dim)])
+    out = ["| up to epoch | atomic calls | " + " | ".join(names) + " |"]
+    out.append("|" + "---|" * (len(names) + 2))
+    for w in sorted(by_w):
+        x = np.asarray(by_w[w], dtype=float)
+        cells = [f"{m:+.2f} ({sd:.2f})" for m, sd in zip(x.mean(0), x.std(0), strict=True)]
+        out.append(f"| {w} | {len(x)} | " + " | ".join(cells) + " |")
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("runs", type=Path, nargs="+", help="run folders")
@@ -110,6 +144,7 @@ def main(argv: list[str] | None = None) -> int:
         agent = saved_spec(run / rf.SPEC_YAML).agent
         epochs = [int(r["epoch"]) for r in rows]
         text += [*training_table(run, epochs, agent.gamma, agent.reward_scale), ""]
+        text += [*atomic_table(run, epochs), ""]
         final = run / "final.json"
         if final.is_file():
             f = json.loads(final.read_text())

@@ -504,9 +504,10 @@ def smoke_run(task: str, runs: Path, overrides: list[str] | None = None) -> Path
 
 
 def test_signals_tables_from_a_real_run(tmp_path: Path) -> None:
-    """bench/signals.py on a real (short) Lift run: one metrics row per evaluation, and the
+    """bench/signals.py on a real (short) Lift run: one metrics row per evaluation, the
     call-reward column is the mean logged reward of the window's training calls, scaled to
-    reward_scale * r / (1 - gamma) with the run's own settings."""
+    reward_scale * r / (1 - gamma) with the run's own settings, and the atomic table holds
+    the mean (std) of the window's atomic calls' parameters."""
     from maple_cli.logging.readers import read_calls
 
     sys.path.insert(0, str(ROOT / "bench"))
@@ -518,10 +519,19 @@ def test_signals_tables_from_a_real_run(tmp_path: Path) -> None:
     out = tmp_path / "signals.md"
     assert signals.main([str(run), "--out", str(out)]) == 0
     rows = [line for line in out.read_text().splitlines() if line.startswith("| 1 |")]
-    assert len(rows) == 2  # the evaluation row and the training window ending at epoch 1
+    assert len(rows) == 3  # the evaluation row, the training window, its atomic calls
     calls = [c for c in read_calls(run, ("train",)) if not c.get("discard")]
     mean = sum(float(c["reward"]) for c in calls) / len(calls)
     assert rows[1].endswith(f"| {mean:.2f} ({2.0 * mean / (1 - 0.9):.0f}) |")
+    atomic = [c["params"] for c in calls if c["primitive"] == "atomic"]
+    assert atomic, "the smoke run's random calls include atomic ones"
+    dy = [p[1] for p in atomic]
+    mean_dy = sum(dy) / len(dy)
+    std_dy = (sum((v - mean_dy) ** 2 for v in dy) / len(dy)) ** 0.5
+    table = signals.atomic_table(run, [1])
+    assert table[0].startswith("| up to epoch | atomic calls | dx | dy | dz |")
+    assert table[2].startswith(f"| 1 | {len(atomic)} | ")
+    assert table[2].split(" | ")[3] == f"{mean_dy:+.2f} ({std_dy:.2f})"
     assert signals.main([str(tmp_path / "nowhere")]) == 2
 
 
