@@ -25,6 +25,8 @@ import numpy as np
 import torch
 from probe_agent import greedy_episodes
 
+from maple_cli import control
+
 
 def min_q(agent, obs: np.ndarray, a: int, x: np.ndarray) -> float:
     """The critics' min Q(s, a, x) (the target the task policy is trained against)."""
@@ -34,7 +36,7 @@ def min_q(agent, obs: np.ndarray, a: int, x: np.ndarray) -> float:
     return float(q.min())
 
 
-ATOMIC_ENTRIES = ("dx", "dy", "dz", "dyaw", "grip")  # the position_yaw controller's action
+ATOMIC_ENTRIES = control.ATOMIC_ENTRIES["position_yaw"]  # PegInsertion's controller
 
 
 def push_call(env) -> tuple[int, np.ndarray]:

@@ -25,12 +25,13 @@ from pathlib import Path
 
 import numpy as np
 
+from maple_cli import control
 from maple_cli import run_folder as rf
 from maple_cli.logging.readers import read_calls, read_episodes
 from maple_cli.runner import saved_spec
 
-ATOMIC_NAMES = {5: ["dx", "dy", "dz", "dyaw", "grip"], 4: ["dx", "dy", "dz", "grip"]}
-"""The atomic action's entries by its size: position_yaw and position (maple_cli.control)."""
+ATOMIC_NAMES = {len(names): names for names in control.ATOMIC_ENTRIES.values()}
+"""The atomic action's entries by its size (each controller mode's has its own)."""
 
 
 def metrics_table(rows: list[dict]) -> list[str]:
@@ -118,7 +119,7 @@ def atomic_table(run: Path, eval_epochs: list[int]) -> list[str]:
     if not by_w:
         return ["(no atomic training calls logged)"]
     dim = len(next(iter(by_w.values()))[0])
-    names = ATOMIC_NAMES.get(dim, [f"x{i}" for i in range(dim)])
+    names = ATOMIC_NAMES.get(dim, tuple(f"x{i}" for i in range(dim)))
     out = ["| up to epoch | atomic calls | " + " | ".join(names) + " |"]
     out.append("|" + "---|" * (len(names) + 2))
     for w in sorted(by_w):

@@ -29,6 +29,11 @@ YAW_UNIT = 0.5
 """Radians per unit of atomic yaw action per control step (reference)."""
 GRIP_DEADBAND = 0.1
 """|grip| below this holds the gripper; otherwise its sign closes (+) or opens (-)."""
+ATOMIC_ENTRIES = {
+    "position_yaw": ("dx", "dy", "dz", "dyaw", "grip"),
+    "position": ("dx", "dy", "dz", "grip"),
+}
+"""The atomic action's entries in order, per controller mode (for probes and reports)."""
 
 
 def wrap_angle(a: float) -> float:
