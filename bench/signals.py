@@ -65,9 +65,15 @@ def windows(eval_epochs: list[int]):
     return window
 
 
-def training_table(run: Path, eval_epochs: list[int], gamma: float, scale: float) -> list[str]:
+def training_calls(run: Path) -> list[dict]:
+    """The run's logged training calls, discarded ones left out (read once per run)."""
+    return [c for c in read_calls(run, ("train",)) if not c.get("discard")]
+
+
+def training_table(
+    run: Path, calls: list[dict], eval_epochs: list[int], gamma: float, scale: float
+) -> list[str]:
     """Per window of epochs ending at each evaluation: primitive shares and scores."""
-    calls = [c for c in read_calls(run, ("train",)) if not c.get("discard")]
     episodes = read_episodes(run, ("train",)).episodes
     if not calls:
         return ["(no training calls logged)"]
@@ -109,12 +115,12 @@ def training_table(run: Path, eval_epochs: list[int], gamma: float, scale: float
     return out
 
 
-def atomic_table(run: Path, eval_epochs: list[int]) -> list[str]:
+def atomic_table(calls: list[dict], eval_epochs: list[int]) -> list[str]:
     """Per window: how many training calls were atomic, and their parameters' mean (std)."""
     window = windows(eval_epochs)
     by_w: dict[int, list[list[float]]] = defaultdict(list)
-    for c in read_calls(run, ("train",)):
-        if c["primitive"] == "atomic" and not c.get("discard"):
+    for c in calls:
+        if c["primitive"] == "atomic":
             by_w[window(int(c.get("epoch", 0)))].append(c["params"])
     if not by_w:
         return ["(no atomic training calls logged)"]
@@ -144,8 +150,9 @@ def main(argv: list[str] | None = None) -> int:
         text += [f"### {run}", "", *metrics_table(rows), ""]
         agent = saved_spec(run / rf.SPEC_YAML).agent
         epochs = [int(r["epoch"]) for r in rows]
-        text += [*training_table(run, epochs, agent.gamma, agent.reward_scale), ""]
-        text += [*atomic_table(run, epochs), ""]
+        calls = training_calls(run)
+        text += [*training_table(run, calls, epochs, agent.gamma, agent.reward_scale), ""]
+        text += [*atomic_table(calls, epochs), ""]
         final = run / "final.json"
         if final.is_file():
             f = json.loads(final.read_text())
