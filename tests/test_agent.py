@@ -10,7 +10,7 @@ import pytest
 import torch
 from toy_pamdp import ToyPAMDP
 
-from maple_cli.agents import Agent, ReplayBuffer, entropy_targets, make_agent
+from maple_cli.agents import Agent, ReplayBuffer, make_agent
 from maple_cli.spec.schema import AgentSpec, ExperimentSpec
 
 CPU = torch.device("cpu")
@@ -228,19 +228,19 @@ def test_deterministic_action_is_argmax_and_tanh_mean() -> None:
     assert len(draws) == 5
 
 
-def test_entropy_schedule_matches_the_spec_rule() -> None:
+def test_entropy_schedule_high_then_the_targets() -> None:
     spec = ExperimentSpec(
         name="t", task={"env": "Lift"}, library={"names": ["a", "b", "c", "d", "e"]},
         agent={"high_entropy": {"epochs": 3, "param_target": 0.0}},
     )  # fmt: skip
     for epoch in (0, 2, 3, 10):
-        t, p = entropy_targets(spec.agent, 5, 8, epoch)
-        assert t == pytest.approx(spec.task_entropy_target(5, epoch))
+        t, p = spec.agent.entropy_targets(5, 8, epoch)
+        assert t == pytest.approx((0.97 if epoch < 3 else 0.5) * math.log(5))
         assert p == (0.0 if epoch < 3 else -8.0)
-    assert entropy_targets(spec.agent, 1, 8, 10) == (0.0, -8.0)
+    assert spec.agent.entropy_targets(1, 8, 10) == (0.0, -8.0)
     given = spec.agent.model_copy(update={"param_entropy_target": -3.5})
-    assert entropy_targets(given, 5, 8, 10)[1] == -3.5
-    assert entropy_targets(spec.agent, 5, 8, 10)[0] == pytest.approx(0.5 * math.log(5))
+    assert given.entropy_targets(5, 8, 10)[1] == -3.5
+    assert given.entropy_targets(5, 8, 2)[1] == 0.0
 
 
 @pytest.mark.parametrize("alpha_lr", [None, 0.05])

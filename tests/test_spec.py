@@ -79,8 +79,8 @@ def test_paper_hyperparameters_are_the_defaults() -> None:
     assert a.hidden_sizes == [256, 256] and a.task_entropy_factor == 0.5
     assert (spec.train.warmup_steps, spec.train.expl_steps_per_epoch) == (30000, 3000)
     assert spec.train.train_steps_per_epoch == 1000 and spec.task.horizon == 150
-    assert spec.task_entropy_target(5, epoch=0) == pytest.approx(0.97 * math.log(5))
-    assert spec.task_entropy_target(5, epoch=200) == pytest.approx(0.5 * math.log(5))
+    assert spec.agent.entropy_targets(5, 8, epoch=0) == (pytest.approx(0.97 * math.log(5)), 0.0)
+    assert spec.agent.entropy_targets(5, 8, epoch=200) == (pytest.approx(0.5 * math.log(5)), -8)
 
 
 def test_task_specific_constants() -> None:

@@ -59,21 +59,6 @@ VARIANTS: dict[str, Variant] = {
 }
 
 
-def entropy_targets(spec: AgentSpec, k: int, d: int, epoch: int) -> tuple[float, float]:
-    """(task, parameter) entropy targets at `epoch` (0-based), high for the first epochs.
-
-    Same rule as ExperimentSpec.task_entropy_target; the parameter target defaults to -d.
-    """
-    high = epoch < spec.high_entropy.epochs
-    param = spec.param_entropy_target if spec.param_entropy_target is not None else -float(d)
-    if high:
-        param = spec.high_entropy.param_target
-    if k <= 1:
-        return 0.0, param
-    factor = spec.high_entropy.task_factor if high else spec.task_entropy_factor
-    return factor * math.log(k), param
-
-
 def keep_freed_memory() -> None:
     """Ask glibc to keep freed memory for reuse instead of returning it to the OS.
 
@@ -239,7 +224,7 @@ class Agent:
         obs, next_obs = batch["obs"], batch["next_obs"]
         action, params = batch["action"], batch["params"]
         reward, done = batch["reward"], batch["done"]
-        target_t, target_p = entropy_targets(s, self.k, self.d, epoch)
+        target_t, target_p = s.entropy_targets(self.k, self.d, epoch)
         alpha_t = self.log_alpha_task.detach().exp()
         alpha_p = self.log_alpha_param.detach().exp()
         has_task = self.task is not None

@@ -418,6 +418,16 @@ class AgentSpec(Strict):
     max_calls: int = Field(150, gt=0, le=MAX_HORIZON)
     """open_loop only: size of the call-index one-hot input (at most horizon calls)."""
 
+    def entropy_targets(self, k: int, d: int, epoch: int) -> tuple[float, float]:
+        """(task, parameter) entropy targets at `epoch` (0-based) for k primitives and a
+        largest parameter size d: high while the schedule is on, then task_entropy_factor
+        x log k and param_entropy_target (default -d, the paper's)."""
+        param = -float(d) if self.param_entropy_target is None else self.param_entropy_target
+        factor = self.task_entropy_factor
+        if epoch < self.high_entropy.epochs:
+            param, factor = self.high_entropy.param_target, self.high_entropy.task_factor
+        return (factor * math.log(k) if k > 1 else 0.0), param
+
 
 class DemoSpec(Strict):
     """Scripted-plan episodes in the warm-up: BEYOND THE PAPER, a labelled option (a run
@@ -586,15 +596,6 @@ class ExperimentSpec(Strict):
                 "(starting with a letter or digit, at most 100 characters)"
             )
         return v
-
-    def task_entropy_target(self, k: int, epoch: int) -> float:
-        """Task-policy entropy target at `epoch` (0-based), with the high-entropy schedule."""
-        if k <= 1:
-            return 0.0
-        factor = self.agent.task_entropy_factor
-        if epoch < self.agent.high_entropy.epochs:
-            factor = self.agent.high_entropy.task_factor
-        return factor * math.log(k)
 
 
 class BaselineSpec(Strict):
