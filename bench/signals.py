@@ -12,7 +12,10 @@ against (a Q far above it, with no successes, is the critic overestimating). The
 window, the mean and std of the atomic calls' parameters ([-1, 1], in the controller's
 order: dx, dy, dz, [dyaw,] grip): where the atomic head points, which on PegInsertion
 separates the seeds that find the insertion (dy < 0, toward the hole) from those that do
-not (round 31). A compact record without episode logs gives the first table only.
+not (round 31). With `--stages R ...` (PegInsertion: 0.75 1.5 2.0), the atomic calls
+once more, by the task reward before the call and by period: which states the head learnt
+its direction from, and what each sign of one entry (`--entry`, dy) did to the reward
+there (round 32). A compact record without episode logs gives the first table only.
 """
 
 from __future__ import annotations
@@ -135,10 +138,79 @@ def atomic_table(calls: list[dict], eval_epochs: list[int]) -> list[str]:
     return out
 
 
+def stage_table(
+    calls: list[dict], names: tuple[str, ...], entry: str, stages: list[float], phase: int
+) -> list[str]:
+    """Atomic calls by the stage the task was in before them and by period (the
+    high-entropy phase, then 20 epochs at a time): how many, the mean of one parameter
+    entry, and the mean change of task reward over the call when that entry was below
+    -0.3 and above +0.3. The stage is the bin of the episode's previous call's task reward
+    among `stages` (PegInsertion's staged reward, x5: grasped 0.75, aligned ~1.5-2.0), so
+    it says which states the atomic head learnt its direction from (round 32)."""
+    j = names.index(entry)
+    edges = sorted(stages)
+    labels = [f"< {edges[0]:g}"]
+    labels += [f"{a:g}-{b:g}" for a, b in zip(edges, edges[1:], strict=False)]
+    labels += [f">= {edges[-1]:g}"]
+
+    def period(epoch: int) -> str:
+        if epoch < phase:
+            return f"0-{phase - 1} (phase)"
+        a = phase + 20 * ((epoch - phase) // 20)
+        return f"{a}-{a + 19}"
+
+    cells: dict[str, dict[int, list[tuple[float, float]]]] = defaultdict(lambda: defaultdict(list))
+    order: list[str] = []
+    before: dict[int, float] = {}
+    for c in calls:
+        r0 = before.get(c["episode"])
+        before[c["episode"]] = float(c["task_reward"])
+        if c["primitive"] != "atomic" or r0 is None:
+            continue
+        p = period(int(c.get("epoch", 0)))
+        if p not in cells:
+            order.append(p)
+        stage = int(np.searchsorted(edges, r0, side="right"))
+        cells[p][stage].append((float(c["params"][j]), float(c["task_reward"]) - r0))
+    if not order:
+        return ["(no atomic training calls after a first call logged)"]
+
+    def cell(xs: list[tuple[float, float]]) -> str:
+        if not xs:
+            return "0"
+        x, dr = np.asarray(xs).T
+        lo, hi = dr[x < -0.3], dr[x > 0.3]
+
+        def part(v: np.ndarray) -> str:
+            return f"{v.mean():+.3f} ({len(v)})" if len(v) else "- (0)"
+
+        return f"{len(x)}: {x.mean():+.2f}; {part(lo)} / {part(hi)}"
+
+    out = [
+        f"atomic calls by the task reward before the call (columns) and period (rows): "
+        f"n: mean {entry}; mean reward change when {entry} < -0.3 (n) / > +0.3 (n)",
+        "",
+        "| epochs | " + " | ".join(f"reward {lab}" for lab in labels) + " |",
+        "|" + "---|" * (len(labels) + 1),
+    ]
+    for p in order:
+        out.append(f"| {p} | " + " | ".join(cell(cells[p][i]) for i in range(len(labels))) + " |")
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("runs", type=Path, nargs="+", help="run folders")
     ap.add_argument("--out", type=Path, help="write the tables here (markdown) as well")
+    ap.add_argument(
+        "--stages",
+        type=float,
+        nargs="+",
+        metavar="R",
+        help="add the table of atomic calls by the task reward before the call, binned at "
+        "these values (PegInsertion: 0.75 1.5 2.0)",
+    )
+    ap.add_argument("--entry", default="dy", help="the atomic entry --stages reads (dy)")
     args = ap.parse_args(argv)
     text: list[str] = []
     for run in args.runs:
@@ -153,6 +225,16 @@ def main(argv: list[str] | None = None) -> int:
         calls = training_calls(run)
         text += [*training_table(run, calls, epochs, agent.gamma, agent.reward_scale), ""]
         text += [*atomic_table(calls, epochs), ""]
+        if args.stages:
+            atomic = [c["params"] for c in calls if c["primitive"] == "atomic"]
+            dim = len(atomic[0]) if atomic else 0
+            names = ATOMIC_NAMES.get(dim, tuple(f"x{i}" for i in range(dim)))
+            if atomic and args.entry not in names:
+                known = ", ".join(names)
+                print(f"error: --entry {args.entry}: not one of {known}", file=sys.stderr)
+                return 2
+            phase = agent.high_entropy.epochs
+            text += [*stage_table(calls, names, args.entry, args.stages, phase), ""]
         final = run / "final.json"
         if final.is_file():
             f = json.loads(final.read_text())

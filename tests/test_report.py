@@ -506,8 +506,9 @@ def smoke_run(task: str, runs: Path, overrides: list[str] | None = None) -> Path
 def test_signals_tables_from_a_real_run(tmp_path: Path) -> None:
     """bench/signals.py on a real (short) Lift run: one metrics row per evaluation, the
     call-reward column is the mean logged reward of the window's training calls, scaled to
-    reward_scale * r / (1 - gamma) with the run's own settings, and the atomic table holds
-    the mean (std) of the window's atomic calls' parameters."""
+    reward_scale * r / (1 - gamma) with the run's own settings, the atomic table holds
+    the mean (std) of the window's atomic calls' parameters, and the stage table bins
+    atomic calls by the reward before them (on calls written out)."""
     from maple_cli.logging.readers import read_calls
 
     sys.path.insert(0, str(ROOT / "bench"))
@@ -532,6 +533,26 @@ def test_signals_tables_from_a_real_run(tmp_path: Path) -> None:
     assert table[0].startswith("| up to epoch | atomic calls | dx | dy | dz |")
     assert table[2].startswith(f"| 1 | {len(atomic)} | ")
     assert table[2].split(" | ")[3] == f"{mean_dy:+.2f} ({std_dy:.2f})"
+
+    # the stage table on calls written out: episode 1 earns 0.2, then two atomic calls
+    # (dy -0.5: +0.4 -> stage 0.6; dy +0.8: -0.1 -> 0.5); episode 2 (epoch 3, after the
+    # phase) earns 0.9, then dy -0.9 (-0.5). Stages at 0.5: < 0.5, >= 0.5.
+    def call(ep: int, epoch: int, prim: str, dy: float, r: float) -> dict:
+        return {"episode": ep, "epoch": epoch, "primitive": prim, "params": [0, dy, 0],
+                "task_reward": r}  # fmt: skip
+
+    hand = [call(1, 0, "grasp", 0, 0.2), call(1, 0, "atomic", -0.5, 0.6),
+            call(1, 1, "atomic", 0.8, 0.5), call(2, 3, "reach", 0, 0.9),
+            call(2, 3, "atomic", -0.9, 0.4)]  # fmt: skip
+    stages = signals.stage_table(hand, ("dx", "dy", "dz"), "dy", [0.5], phase=2)
+    assert stages[2] == "| epochs | reward < 0.5 | reward >= 0.5 |"
+    phase_row = "| 0-1 (phase) | 1: -0.50; +0.400 (1) / - (0) | 1: +0.80; - (0) / -0.100 (1) |"
+    assert stages[4] == phase_row
+    assert stages[5] == "| 2-21 | 0 | 1: -0.90; -0.500 (1) / - (0) |"
+    real = tmp_path / "stages.md"
+    assert signals.main([str(run), "--stages", "0.5", "--out", str(real)]) == 0
+    assert "| epochs | reward < 0.5 | reward >= 0.5 |" in real.read_text()
+    assert signals.main([str(run), "--stages", "0.5", "--entry", "yaw9"]) == 2
     assert signals.main([str(tmp_path / "nowhere")]) == 2
 
 
