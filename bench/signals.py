@@ -37,6 +37,11 @@ ATOMIC_NAMES = {len(names): names for names in control.ATOMIC_ENTRIES.values()}
 """The atomic action's entries by its size (each controller mode's has its own)."""
 
 
+def atomic_names(dim: int) -> tuple[str, ...]:
+    """The names of an atomic action's `dim` entries (x0, x1, ... for an unknown size)."""
+    return ATOMIC_NAMES.get(dim, tuple(f"x{i}" for i in range(dim)))
+
+
 def metrics_table(rows: list[dict]) -> list[str]:
     out = [
         "| epoch | atomic steps | success | reward /100 | alpha_task | alpha_param "
@@ -127,8 +132,7 @@ def atomic_table(calls: list[dict], eval_epochs: list[int]) -> list[str]:
             by_w[window(int(c.get("epoch", 0)))].append(c["params"])
     if not by_w:
         return ["(no atomic training calls logged)"]
-    dim = len(next(iter(by_w.values()))[0])
-    names = ATOMIC_NAMES.get(dim, tuple(f"x{i}" for i in range(dim)))
+    names = atomic_names(len(next(iter(by_w.values()))[0]))
     out = ["| up to epoch | atomic calls | " + " | ".join(names) + " |"]
     out.append("|" + "---|" * (len(names) + 2))
     for w in sorted(by_w):
@@ -147,6 +151,8 @@ def stage_table(
     -0.3 and above +0.3. The stage is the bin of the episode's previous call's task reward
     among `stages` (PegInsertion's staged reward, x5: grasped 0.75, aligned ~1.5-2.0), so
     it says which states the atomic head learnt its direction from (round 32)."""
+    if not any(c["primitive"] == "atomic" for c in calls):
+        return ["(no atomic training calls logged)"]
     j = names.index(entry)
     edges = sorted(stages)
     labels = [f"< {edges[0]:g}"]
@@ -227,8 +233,7 @@ def main(argv: list[str] | None = None) -> int:
         text += [*atomic_table(calls, epochs), ""]
         if args.stages:
             atomic = [c["params"] for c in calls if c["primitive"] == "atomic"]
-            dim = len(atomic[0]) if atomic else 0
-            names = ATOMIC_NAMES.get(dim, tuple(f"x{i}" for i in range(dim)))
+            names = atomic_names(len(atomic[0]) if atomic else 0)
             if atomic and args.entry not in names:
                 known = ", ".join(names)
                 print(f"error: --entry {args.entry}: not one of {known}", file=sys.stderr)

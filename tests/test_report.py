@@ -549,6 +549,9 @@ def test_signals_tables_from_a_real_run(tmp_path: Path) -> None:
     phase_row = "| 0-1 (phase) | 1: -0.50; +0.400 (1) / - (0) | 1: +0.80; - (0) / -0.100 (1) |"
     assert stages[4] == phase_row
     assert stages[5] == "| 2-21 | 0 | 1: -0.90; -0.500 (1) / - (0) |"
+    assert signals.stage_table(hand[:1], (), "dy", [0.5], phase=2) == [
+        "(no atomic training calls logged)"
+    ]
     real = tmp_path / "stages.md"
     assert signals.main([str(run), "--stages", "0.5", "--out", str(real)]) == 0
     assert "| epochs | reward < 0.5 | reward >= 0.5 |" in real.read_text()
