@@ -36,7 +36,7 @@ def min_q(agent, obs: np.ndarray, a: int, x: np.ndarray) -> float:
     return float(q.min())
 
 
-ATOMIC_ENTRIES = control.ATOMIC_ENTRIES["position_yaw"]  # PegInsertion's controller
+ATOMIC_ENTRIES = control.atomic_entries("position_yaw", True)  # PegInsertion's controller
 
 
 def push_call(env) -> tuple[int, np.ndarray]:

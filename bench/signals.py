@@ -33,14 +33,6 @@ from maple_cli import run_folder as rf
 from maple_cli.logging.readers import read_calls, read_episodes
 from maple_cli.runner import saved_spec
 
-ATOMIC_NAMES = {len(names): names for names in control.ATOMIC_ENTRIES.values()}
-"""The atomic action's entries by its size (each controller mode's has its own)."""
-
-
-def atomic_names(dim: int) -> tuple[str, ...]:
-    """The names of an atomic action's `dim` entries (x0, x1, ... for an unknown size)."""
-    return ATOMIC_NAMES.get(dim, tuple(f"x{i}" for i in range(dim)))
-
 
 def metrics_table(rows: list[dict]) -> list[str]:
     out = [
@@ -123,7 +115,7 @@ def training_table(
     return out
 
 
-def atomic_table(calls: list[dict], eval_epochs: list[int]) -> list[str]:
+def atomic_table(calls: list[dict], eval_epochs: list[int], names: tuple[str, ...]) -> list[str]:
     """Per window: how many training calls were atomic, and their parameters' mean (std)."""
     window = windows(eval_epochs)
     by_w: dict[int, list[list[float]]] = defaultdict(list)
@@ -132,7 +124,6 @@ def atomic_table(calls: list[dict], eval_epochs: list[int]) -> list[str]:
             by_w[window(int(c.get("epoch", 0)))].append(c["params"])
     if not by_w:
         return ["(no atomic training calls logged)"]
-    names = atomic_names(len(next(iter(by_w.values()))[0]))
     out = ["| up to epoch | atomic calls | " + " | ".join(names) + " |"]
     out.append("|" + "---|" * (len(names) + 2))
     for w in sorted(by_w):
@@ -226,15 +217,15 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
         text += [f"### {run}", "", *metrics_table(rows), ""]
-        agent = saved_spec(run / rf.SPEC_YAML).agent
+        spec = saved_spec(run / rf.SPEC_YAML)
+        agent = spec.agent
+        names = control.atomic_entries(spec.task.controller, spec.task.gripper)
         epochs = [int(r["epoch"]) for r in rows]
         calls = training_calls(run)
         text += [*training_table(run, calls, epochs, agent.gamma, agent.reward_scale), ""]
-        text += [*atomic_table(calls, epochs), ""]
+        text += [*atomic_table(calls, epochs, names), ""]
         if args.stages:
-            atomic = [c["params"] for c in calls if c["primitive"] == "atomic"]
-            names = atomic_names(len(atomic[0]) if atomic else 0)
-            if atomic and args.entry not in names:
+            if args.entry not in names:
                 known = ", ".join(names)
                 print(f"error: --entry {args.entry}: not one of {known}", file=sys.stderr)
                 return 2

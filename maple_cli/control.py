@@ -29,11 +29,16 @@ YAW_UNIT = 0.5
 """Radians per unit of atomic yaw action per control step (reference)."""
 GRIP_DEADBAND = 0.1
 """|grip| below this holds the gripper; otherwise its sign closes (+) or opens (-)."""
-ATOMIC_ENTRIES = {
-    "position_yaw": ("dx", "dy", "dz", "dyaw", "grip"),
-    "position": ("dx", "dy", "dz", "grip"),
-}
-"""The atomic action's entries in order, per controller mode (for probes and reports)."""
+
+
+def atomic_entries(mode: str, gripper: bool) -> tuple[str, ...]:
+    """The atomic action's entries in order for a controller `mode` (position_yaw adds
+    dyaw) with or without a gripper (grip last): the one rule for its size and names."""
+    return (
+        ("dx", "dy", "dz")
+        + (("dyaw",) if mode == "position_yaw" else ())
+        + (("grip",) if gripper else ())
+    )
 
 
 def wrap_angle(a: float) -> float:
@@ -75,7 +80,7 @@ class ArmController:
         self.gripper = gripper
         self.low = np.asarray(limits_low, dtype=float)
         self.high = np.asarray(limits_high, dtype=float)
-        self.atomic_dim = 3 + int(self.has_yaw) + int(gripper)
+        self.atomic_dim = len(atomic_entries(mode, gripper))
         self._site = env.robots[0].eef_site_id["right"]
         self._data = env.sim.data
         self._env_dim = env.action_dim

@@ -529,7 +529,7 @@ def test_signals_tables_from_a_real_run(tmp_path: Path) -> None:
     dy = [p[1] for p in atomic]
     mean_dy = sum(dy) / len(dy)
     std_dy = (sum((v - mean_dy) ** 2 for v in dy) / len(dy)) ** 0.5
-    table = signals.atomic_table(calls, [1])
+    table = signals.atomic_table(calls, [1], ("dx", "dy", "dz", "dyaw", "grip"))
     assert table[0].startswith("| up to epoch | atomic calls | dx | dy | dz |")
     assert table[2].startswith(f"| 1 | {len(atomic)} | ")
     assert table[2].split(" | ")[3] == f"{mean_dy:+.2f} ({std_dy:.2f})"

@@ -9,6 +9,7 @@ import yaml
 from rich.table import Table
 
 from maple_cli.cli.common import BAD_INPUT, check_spec_file, emit_json, fail, load_checked, stdout
+from maple_cli.control import atomic_entries
 from maple_cli.spec.errors import SpecError
 from maple_cli.spec.loader import PRIMITIVES_DIR, load_library, load_primitive, primitive_path
 
@@ -68,7 +69,7 @@ def primitives(
         if spec is not None:
             resolved = load_checked(spec)
             prims = load_library(resolved)
-            atomic_dim = _atomic_dim(resolved.task.controller, resolved.task.gripper)
+            atomic_dim = len(atomic_entries(resolved.task.controller, resolved.task.gripper))
             files = [primitive_path(p.name, resolved.library.dirs) for p in prims]
         else:
             files = sorted(PRIMITIVES_DIR.glob("*.yaml"))
@@ -115,10 +116,6 @@ def _short(path: Path) -> str:
         return str(path.resolve().relative_to(Path.cwd()))
     except ValueError:
         return str(path)
-
-
-def _atomic_dim(controller: str, gripper: bool) -> int:
-    return (4 if controller == "position_yaw" else 3) + (1 if gripper else 0)
 
 
 def register(app: typer.Typer) -> None:
