@@ -54,7 +54,12 @@ def make_run(
     }  # fmt: skip
     (d / "run.json").write_text(json.dumps(info))
     rows = [
-        {"epoch": e, "atomic_steps": 1000 * (e + 1) + seed, "reward_norm": y, "success_rate": 0.0}
+        {
+            "epoch": e,
+            "atomic_steps": 1000 * (e + 1) + seed,
+            "reward_norm": y,
+            "success_rate": y / 40,
+        }  # fmt: skip
         for e, y in enumerate(curve)
     ]
     (d / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
@@ -129,6 +134,9 @@ def test_numbers_on_known_runs(runs: Path) -> None:
     assert c.std == pytest.approx([math.sqrt(2 / 3)] * 3)
     assert c.steps == pytest.approx([1001.0, 2001.0, 3001.0]) and c.n == [3, 3, 3]
     assert rep.curves["Door"]["atomic"].n == [2] and rep.curves["Door"]["atomic"].mean == [1.5]
+    s = rep.success_curves["Lift"]["maple"]  # success_rate y / 40, in %
+    assert s.mean == pytest.approx([27.5, 52.5, 77.5]) and s.steps == c.steps
+    assert s.std == pytest.approx([2.5 * math.sqrt(2 / 3)] * 3)
 
     # per seed: 1.0 (identical), 0.0 (disjoint), 0.5 (grasp + unique atomic)
     fc = rep.fcomp[("Lift", "maple")]
@@ -188,6 +196,7 @@ def test_damaged_inputs_give_warnings_not_tracebacks(tmp_path: Path) -> None:
     (odd / "metrics.jsonl").write_bytes(b"\xff\xfe not utf-8\n")
     with open(d / "metrics.jsonl", "a") as f:
         f.write('\n{"epoch": 3, "atomic_steps": 10, "reward_norm": NaN}\n')
+        f.write('{"epoch": 4, "atomic_steps": 20, "reward_norm": 3.0, "success_rate": null}\n')
     huge = make_run(root, "wipe", "Wipe", "maple", 0, success=0.5)
     (huge / "run.json").write_text('{"status": "done", "seed": 1e400}')
     loaded, warnings = load_runs(root)
@@ -199,7 +208,8 @@ def test_damaged_inputs_give_warnings_not_tracebacks(tmp_path: Path) -> None:
     assert "stack/maple/seed_0: metrics.jsonl unreadable" in health
     assert "is not an integer (shown as -1)" in health
     assert "1 row(s) without finite numbers" in health
-    assert rep.curves["Lift"]["maple"].mean == [1.0, 2.0]
+    assert rep.curves["Lift"]["maple"].mean == [1.0, 2.0, 3.0]
+    assert rep.success_curves["Lift"]["maple"].mean == [2.5, 5.0]  # no success_rate: left out
 
 
 @pytest.fixture(scope="module")
@@ -233,6 +243,7 @@ def test_every_output_format(runs: Path, tmp_path: Path, cli: typer.Typer) -> No
     cells = {(c["task"], c["method"]): c for c in doc["success"]}
     assert cells[("Lift", "maple")]["n"] == 3 and cells[("Lift", "maple")]["mean"] == 90.0
     assert doc["curves"]["Lift"]["maple"]["mean"] == [11.0, 21.0, 31.0]
+    assert doc["success_curves"]["Lift"]["maple"]["mean"] == pytest.approx([27.5, 52.5, 77.5])
     assert any("killed" in h for h in doc["health"])
     r = CliRunner().invoke(cli, ["report", str(runs), "--json", "--no-files"])
     assert r.exit_code == 0 and json.loads(r.stdout) == doc

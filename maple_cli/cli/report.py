@@ -26,7 +26,8 @@ def _write_report(rep, folder: Path) -> list[Path]:
     folder.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=".report-", dir=folder))
     try:
-        made = plot_all(rep.curves, rep.tasks, rep.methods, tmp) + plot_skill_maps(rep.skills, tmp)
+        made = plot_all(rep.curves, rep.success_curves, rep.tasks, rep.methods, tmp)
+        made += plot_skill_maps(rep.skills, tmp)
         figures = [folder / f.name for f in made]
         (tmp / "report.md").write_text(to_markdown(rep, figures, base=folder))
         (tmp / "report.json").write_text(to_json(rep, figures))

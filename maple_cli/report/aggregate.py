@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from maple_cli.report.compositionality import f_comp
-from maple_cli.report.load import Run, load_manifest, solved_final_episodes
+from maple_cli.report.load import Run, finite_number, load_manifest, solved_final_episodes
 from maple_cli.report.paper import PAPER_SUCCESS
 
 TASK_ORDER = [
@@ -114,6 +114,10 @@ class Report:
     average: dict[str, tuple[float, int]] = field(default_factory=dict)
     """Per method: mean over tasks of the cell means, and how many tasks it covers."""
     curves: dict[str, dict[str, Curve]] = field(default_factory=dict)
+    """Per task and method: the normalised task reward (0-100) over training (the paper's
+    curves)."""
+    success_curves: dict[str, dict[str, Curve]] = field(default_factory=dict)
+    """The same for the evaluations' success rate (%), what the table reports at the end."""
     fcomp: dict[tuple[str, str], Stat] = field(default_factory=dict)
     sketches: dict[tuple[str, str], Sketches] = field(default_factory=dict)
     skills: dict[tuple[str, str], list[SkillRow]] = field(default_factory=dict)
@@ -156,10 +160,13 @@ def success_table(runs: list[Run], col: dict[str, str]) -> dict[tuple[str, str],
     return cells
 
 
-def learning_curves(runs: list[Run], col: dict[str, str]) -> dict[str, dict[str, Curve]]:
-    """Normalised task reward against atomic steps per task and method, over seeds.
-    Evaluations are matched across seeds by epoch (the atomic-step count of an epoch can
-    differ a little between seeds, as episodes end at call boundaries)."""
+def learning_curves(
+    runs: list[Run], col: dict[str, str], metric: str = "reward_norm", scale: float = 1.0
+) -> dict[str, dict[str, Curve]]:
+    """An evaluation metric (times `scale`) against atomic steps per task and method, over
+    seeds; rows without a finite value of it are left out. Evaluations are matched across
+    seeds by epoch (the atomic-step count of an epoch can differ a little between seeds, as
+    episodes end at call boundaries)."""
     by: dict[tuple[str, str], list[Run]] = defaultdict(list)
     for r in runs:
         if r.metrics:
@@ -168,10 +175,10 @@ def learning_curves(runs: list[Run], col: dict[str, str]) -> dict[str, dict[str,
     for (task, method), group in by.items():
         points: dict[int, list[tuple[float, float]]] = defaultdict(list)
         for r in group:
-            for i, m in enumerate(r.metrics):  # load_run kept rows with finite x and y
-                e = m.get("epoch", i)
-                if isinstance(e, int | float) and not isinstance(e, bool):
-                    points[int(e)].append((float(m["atomic_steps"]), float(m["reward_norm"])))
+            for i, m in enumerate(r.metrics):  # load_run kept rows with finite x
+                e, y = m.get("epoch", i), m.get(metric)
+                if finite_number(e) and finite_number(y):
+                    points[int(e)].append((float(m["atomic_steps"]), scale * float(y)))
         if not points:
             continue
         epochs = sorted(points)
@@ -291,6 +298,7 @@ def build_report(
     if paper:
         _add_paper(rep)
     rep.curves = learning_curves(runs, col)
+    rep.success_curves = learning_curves(runs, col, "success_rate", 100.0)
     rep.fcomp, rep.sketches, notes = compositionality(runs, col, top)
     rep.skills = skill_rows(runs, col)
     rep.warnings += notes

@@ -168,12 +168,14 @@ def _fill_from_path(info: dict, path: Path, root: Path) -> None:
     info.setdefault("task", info["name"])
 
 
+def finite_number(v: object) -> bool:
+    """A value a curve can plot: an int or float (not a bool), finite."""
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+
+
 def _usable_metrics(row: dict) -> bool:
     """An evaluation row the curves can use: finite numeric atomic_steps and reward_norm."""
-    values = (row.get("atomic_steps"), row.get("reward_norm"))
-    return all(
-        isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in values
-    )
+    return finite_number(row.get("atomic_steps")) and finite_number(row.get("reward_norm"))
 
 
 def load_run(path: Path, root: Path, deep: bool = False) -> Run:

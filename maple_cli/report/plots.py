@@ -1,5 +1,6 @@
-"""Figures (matplotlib, Agg backend): learning curves, one PNG per task (normalised task
-reward against atomic steps, mean over seeds with a +-std band, one line per method), and
+"""Figures (matplotlib, Agg backend): learning curves, one PNG per task (two panels against
+atomic steps: the normalised task reward, the paper's curve, and the evaluations' success
+rate, the table's measure; mean over seeds with a +-std band, one line per method), and
 skill maps, one PNG per task and method (the paper's task-sketch figure: one row per solved
 final-evaluation episode, each call a segment coloured by primitive, as wide as its atomic
 steps)."""
@@ -84,9 +85,7 @@ def plot_skill_maps(skills: dict[tuple[str, str], list[SkillRow]], out: Path) ->
     ]
 
 
-def plot_task(task: str, curves: dict[str, Curve], methods: list[str], path: Path) -> Path:
-    """Write the figure of one task to `path`."""
-    fig, ax = plt.subplots(figsize=(5.0, 3.6), dpi=120)
+def _plot_panel(ax, curves: dict[str, Curve], methods: list[str], ylabel: str) -> None:
     for m in [m for m in methods if m in curves]:
         c = curves[m]
         x, y, s = np.array(c.steps), np.array(c.mean), np.array(c.std)
@@ -95,23 +94,39 @@ def plot_task(task: str, curves: dict[str, Curve], methods: list[str], path: Pat
         ax.plot(x, y, color=color, label=label, lw=1.8, marker="o" if len(x) < 4 else None)
         ax.fill_between(x, np.clip(y - s, 0, 100), np.clip(y + s, 0, 100), color=color,
                         alpha=0.2, lw=0)  # fmt: skip
-    ax.set_title(task)
     ax.set_xlabel("atomic steps")
-    ax.set_ylabel("task reward (normalised, 0-100)")
+    ax.set_ylabel(ylabel)
     ax.set_ylim(0, 100)
     ax.grid(alpha=0.3)
     ax.ticklabel_format(axis="x", style="sci", scilimits=(0, 3))
-    ax.legend(fontsize=8, loc="best")
+
+
+def plot_task(
+    task: str, rewards: dict[str, Curve], success: dict[str, Curve], methods: list[str], path: Path
+) -> Path:
+    """Write the figure of one task to `path`: task reward (left), success (right)."""
+    fig, (left, right) = plt.subplots(1, 2, figsize=(9.0, 3.6), dpi=120)
+    _plot_panel(left, rewards, methods, "task reward (normalised, 0-100)")
+    _plot_panel(right, success, methods, "evaluation success (%)")
+    fig.suptitle(task)
+    left.legend(fontsize=8, loc="best")
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
     return path
 
 
-def plot_all(curves: dict[str, dict[str, Curve]], tasks: list[str], methods: list[str],
-             out: Path) -> list[Path]:  # fmt: skip
+def plot_all(
+    curves: dict[str, dict[str, Curve]],
+    success: dict[str, dict[str, Curve]],
+    tasks: list[str],
+    methods: list[str],
+    out: Path,
+) -> list[Path]:
     """One PNG per task that has curves; returns the files written."""
     out.mkdir(parents=True, exist_ok=True)
     return [
-        plot_task(t, curves[t], methods, out / f"{file_stem(t)}.png") for t in tasks if t in curves
+        plot_task(t, curves[t], success.get(t, {}), methods, out / f"{file_stem(t)}.png")
+        for t in tasks
+        if t in curves
     ]

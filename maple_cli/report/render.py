@@ -166,8 +166,8 @@ def to_markdown(rep: Report, figures: list[Path], base: Path | None = None) -> s
     out += ["", SUCCESS_NOTE, *([PAPER_NOTE] if rep.paper else []), ""]
     curves, skills = split_figures(figures)
     for title, note, group in (
-        ("Learning curves", "Normalised task reward (0-100) against atomic steps; mean ± std "
-         "over seeds.", curves),
+        ("Learning curves", "Normalised task reward (0-100, the paper's curves) and the "
+         "evaluations' success rate (%) against atomic steps; mean ± std over seeds.", curves),
         ("Skill maps", "One row per solved final-evaluation episode, up to the call that "
          "solved the task; each call a segment coloured by primitive, as wide as its atomic "
          "steps.", skills),
@@ -237,12 +237,15 @@ def to_dict(rep: Report, figures: list[Path]) -> dict[str, Any]:
             }  # fmt: skip
             for (t, m), sk in sorted(rep.sketches.items())
         ],
-        "curves": {
-            t: {
-                m: {"atomic_steps": c.steps, "mean": c.mean, "std": c.std, "n": c.n}
-                for m, c in cs.items()
+        **{
+            key: {
+                t: {
+                    m: {"atomic_steps": c.steps, "mean": c.mean, "std": c.std, "n": c.n}
+                    for m, c in cs.items()
+                }
+                for t, cs in curves.items()
             }
-            for t, cs in rep.curves.items()
+            for key, curves in (("curves", rep.curves), ("success_curves", rep.success_curves))
         },
         "runs": [
             {
