@@ -15,7 +15,10 @@ separates the seeds that find the insertion (dy < 0, toward the hole) from those
 not (round 31). With `--stages R ...` (PegInsertion: 0.75 1.5 2.0), the atomic calls
 once more, by the task reward before the call and by period: which states the head learnt
 its direction from, and what each sign of one entry (`--entry`, dy) did to the reward
-there (round 32). A compact record without episode logs gives the first table only.
+there (round 32); then every training and evaluation call by the stage before it, with
+each primitive's share (where the greedy policy stops), and with `--outcomes release`
+(Stack: `--stages 1.3 2.5 4.9`) the stages a primitive's calls ended in. A compact record
+without episode logs gives the first table only.
 """
 
 from __future__ import annotations
@@ -133,43 +136,57 @@ def atomic_table(calls: list[dict], eval_epochs: list[int], names: tuple[str, ..
     return out
 
 
-def stage_table(
-    calls: list[dict], names: tuple[str, ...], entry: str, stages: list[float], phase: int
-) -> list[str]:
-    """Atomic calls by the stage the task was in before them and by period (the
-    high-entropy phase, then 20 epochs at a time): how many, the mean of one parameter
-    entry, and the mean change of task reward over the call when that entry was below
-    -0.3 and above +0.3. The stage is the bin of the episode's previous call's task reward
-    among `stages` (PegInsertion's staged reward, x5: grasped 0.75, aligned ~1.5-2.0), so
-    it says which states the atomic head learnt its direction from (round 32)."""
-    if not any(c["primitive"] == "atomic" for c in calls):
-        return ["(no atomic training calls logged)"]
-    j = names.index(entry)
-    edges = sorted(stages)
+def stage_labels(edges: list[float]) -> list[str]:
+    """Column labels of the bins that the sorted `edges` cut the task reward into."""
     labels = [f"< {edges[0]:g}"]
     labels += [f"{a:g}-{b:g}" for a, b in zip(edges, edges[1:], strict=False)]
-    labels += [f">= {edges[-1]:g}"]
+    return labels + [f">= {edges[-1]:g}"]
 
-    def period(epoch: int) -> str:
-        if epoch < phase:
-            return f"0-{phase - 1} (phase)"
-        a = phase + 20 * ((epoch - phase) // 20)
-        return f"{a}-{a + 19}"
 
-    cells: dict[str, dict[int, list[tuple[float, float]]]] = defaultdict(lambda: defaultdict(list))
-    order: list[str] = []
+def period_of(epoch: int, phase: int) -> str:
+    """The high-entropy phase, then 20 epochs at a time."""
+    if epoch < phase:
+        return f"0-{phase - 1} (phase)"
+    a = phase + 20 * ((epoch - phase) // 20)
+    return f"{a}-{a + 19}"
+
+
+def by_period(keys):
+    """(period, stage) keys in the order of the periods' first epochs, then of the stages."""
+    return sorted(keys, key=lambda k: (int(k[0].split("-")[0]), k[1]))
+
+
+def staged_calls(calls: list[dict], edges: list[float], phase: int):
+    """(call, period, stage before it, task reward before it) for every call after its
+    episode's first: the stage is the bin of the episode's previous call's task reward."""
     before: dict[int, float] = {}
     for c in calls:
         r0 = before.get(c["episode"])
         before[c["episode"]] = float(c["task_reward"])
-        if c["primitive"] != "atomic" or r0 is None:
-            continue
-        p = period(int(c.get("epoch", 0)))
-        if p not in cells:
-            order.append(p)
-        stage = int(np.searchsorted(edges, r0, side="right"))
-        cells[p][stage].append((float(c["params"][j]), float(c["task_reward"]) - r0))
-    if not order:
+        if r0 is not None:
+            stage = int(np.searchsorted(edges, r0, side="right"))
+            yield c, period_of(int(c.get("epoch", 0)), phase), stage, r0
+
+
+def stage_table(
+    calls: list[dict], names: tuple[str, ...], entry: str, stages: list[float], phase: int
+) -> list[str]:
+    """Atomic calls by the stage the task was in before them and by period: how many, the
+    mean of one parameter entry, and the mean change of task reward over the call when that
+    entry was below -0.3 and above +0.3. The stage is the bin of the episode's previous
+    call's task reward among `stages` (PegInsertion's staged reward, x5: grasped 0.75,
+    aligned ~1.5-2.0), so it says which states the atomic head learnt its direction from
+    (round 32)."""
+    if not any(c["primitive"] == "atomic" for c in calls):
+        return ["(no atomic training calls logged)"]
+    j = names.index(entry)
+    edges = sorted(stages)
+    labels = stage_labels(edges)
+    cells: dict[str, dict[int, list[tuple[float, float]]]] = defaultdict(lambda: defaultdict(list))
+    for c, p, stage, r0 in staged_calls(calls, edges, phase):
+        if c["primitive"] == "atomic":
+            cells[p][stage].append((float(c["params"][j]), float(c["task_reward"]) - r0))
+    if not cells:
         return ["(no atomic training calls after a first call logged)"]
 
     def cell(xs: list[tuple[float, float]]) -> str:
@@ -190,8 +207,69 @@ def stage_table(
         "| epochs | " + " | ".join(f"reward {lab}" for lab in labels) + " |",
         "|" + "---|" * (len(labels) + 1),
     ]
-    for p in order:
+    for p in cells:  # first seen first: calls come in epoch order
         out.append(f"| {p} | " + " | ".join(cell(cells[p][i]) for i in range(len(labels))) + " |")
+    return out
+
+
+def choice_table(calls: list[dict], stages: list[float], phase: int, mode: str) -> list[str]:
+    """What the policy chose in each stage: calls by period and by the stage before them,
+    and each primitive's share of them. On the evaluation calls (deterministic policy) it
+    says where the greedy policy stops: a stage it keeps choosing the same primitive in,
+    never the one that leads on (Stack's hover: the cube held over its goal, not
+    released)."""
+    edges = sorted(stages)
+    labels = stage_labels(edges)
+    names = sorted({c["primitive"] for c in calls})
+    rows: dict[tuple[str, int], list[str]] = defaultdict(list)
+    for c, p, stage, _ in staged_calls(calls, edges, phase):
+        rows[(p, stage)].append(c["primitive"])
+    if not rows:
+        return [f"(no {mode} calls after a first call logged)"]
+    out = [
+        f"{mode} calls by period and the task reward before the call: n, each primitive's share",
+        "",
+        "| epochs | reward before | n | " + " | ".join(names) + " |",
+        "|" + "---|" * (len(names) + 3),
+    ]
+    for p, stage in by_period(rows):
+        got = rows[(p, stage)]
+        shares = [f"{100 * got.count(n) / len(got):.0f}%" for n in names]
+        out.append(f"| {p} | {labels[stage]} | {len(got)} | " + " | ".join(shares) + " |")
+    return out
+
+
+def outcome_table(calls: list[dict], primitive: str, stages: list[float], phase: int) -> list[str]:
+    """What one primitive's calls led to: by period and the stage before them, how many,
+    the mean task-reward change, and the share that ended in each stage (Stack: of the
+    releases made with the cube held over its goal, how many left it stacked; the value
+    of releasing there against hovering on rests on that share)."""
+    edges = sorted(stages)
+    labels = stage_labels(edges)
+    rows: dict[tuple[str, int], list[tuple[int, float]]] = defaultdict(list)
+    for c, p, stage, r0 in staged_calls(calls, edges, phase):
+        if c["primitive"] == primitive:
+            after = int(np.searchsorted(edges, float(c["task_reward"]), side="right"))
+            rows[(p, stage)].append((after, float(c["task_reward"]) - r0))
+    if not rows:
+        return [f"(no {primitive} training calls after a first call logged)"]
+    out = [
+        f"{primitive} calls by period and the task reward before the call: n, mean reward "
+        "change, share ending in each stage",
+        "",
+        "| epochs | reward before | n | mean change | "
+        + " | ".join(f"after {lab}" for lab in labels)
+        + " |",
+        "|" + "---|" * (len(labels) + 4),
+    ]
+    for p, stage in by_period(rows):
+        got = rows[(p, stage)]
+        after = [a for a, _ in got]
+        shares = [f"{100 * after.count(i) / len(got):.0f}%" for i in range(len(labels))]
+        change = sum(d for _, d in got) / len(got)
+        out.append(
+            f"| {p} | {labels[stage]} | {len(got)} | {change:+.3f} | " + " | ".join(shares) + " |"
+        )
     return out
 
 
@@ -208,7 +286,19 @@ def main(argv: list[str] | None = None) -> int:
         "these values (PegInsertion: 0.75 1.5 2.0)",
     )
     ap.add_argument("--entry", default="dy", help="the atomic entry --stages reads (dy)")
+    ap.add_argument(
+        "--outcomes",
+        nargs="+",
+        default=[],
+        metavar="PRIMITIVE",
+        help="with --stages: what these primitives' training calls led to, by the stage "
+        "before them (Stack: release; stages 1.3 2.5 4.9)",
+    )
     args = ap.parse_args(argv)
+    if args.outcomes and not args.stages:
+        print("error: --outcomes needs --stages (the task-reward edges of the stages)",
+              file=sys.stderr)  # fmt: skip
+        return 2
     text: list[str] = []
     for run in args.runs:
         path = run / "metrics.jsonl"
@@ -231,6 +321,11 @@ def main(argv: list[str] | None = None) -> int:
                 return 2
             phase = agent.high_entropy.epochs
             text += [*stage_table(calls, names, args.entry, args.stages, phase), ""]
+            text += [*choice_table(calls, args.stages, phase, "training"), ""]
+            evals = read_calls(run, ("eval",))
+            text += [*choice_table(evals, args.stages, phase, "evaluation"), ""]
+            for prim in args.outcomes:
+                text += [*outcome_table(calls, prim, args.stages, phase), ""]
         final = run / "final.json"
         if final.is_file():
             f = json.loads(final.read_text())

@@ -563,9 +563,35 @@ def test_signals_tables_from_a_real_run(tmp_path: Path) -> None:
     assert signals.stage_table(hand[:1], (), "dy", [0.5], phase=2) == [
         "(no atomic training calls logged)"
     ]
+    # what was chosen per stage: episode 1's calls after its first are both atomic, at
+    # stages 0 (0.2 before) and 1 (0.6 before); episode 2's one call, atomic at stage 1
+    choice = signals.choice_table(hand, [0.5], phase=2, mode="training")
+    assert choice[2] == "| epochs | reward before | n | atomic | grasp | reach |"
+    assert choice[4:] == [
+        "| 0-1 (phase) | < 0.5 | 1 | 100% | 0% | 0% |",
+        "| 0-1 (phase) | >= 0.5 | 1 | 100% | 0% | 0% |",
+        "| 2-21 | >= 0.5 | 1 | 100% | 0% | 0% |",
+    ]
+    # what releases led to: from 0.9 (stage 1), one ends at 0.1 (stage 0, -0.8), one stays
+    # at 0.7 (+0.2 from 0.5); the rows come out in period, then stage, order
+    rel = [call(3, 4, "reach", 0, 0.9), call(3, 4, "release", 0, 0.1),
+           call(4, 0, "reach", 0, 0.5), call(4, 0, "release", 0, 0.7)]  # fmt: skip
+    outcome = signals.outcome_table(rel, "release", [0.5], phase=2)
+    assert outcome[2] == "| epochs | reward before | n | mean change | after < 0.5 | after >= 0.5 |"
+    assert outcome[4:] == [
+        "| 0-1 (phase) | >= 0.5 | 1 | +0.200 | 0% | 100% |",
+        "| 2-21 | >= 0.5 | 1 | -0.800 | 100% | 0% |",
+    ]
+    assert signals.outcome_table(rel, "grasp", [0.5], phase=2) == [
+        "(no grasp training calls after a first call logged)"
+    ]
     real = tmp_path / "stages.md"
-    assert signals.main([str(run), "--stages", "0.5", "--out", str(real)]) == 0
-    assert "| epochs | reward < 0.5 | reward >= 0.5 |" in real.read_text()
+    argv = [str(run), "--stages", "0.5", "--outcomes", "release", "--out", str(real)]
+    assert signals.main(argv) == 0
+    text = real.read_text()
+    assert "| epochs | reward < 0.5 | reward >= 0.5 |" in text
+    assert "evaluation calls by period" in text and "release calls by period" in text
+    assert signals.main([str(run), "--outcomes", "release"]) == 2  # needs --stages
     assert signals.main([str(run), "--stages", "0.5", "--entry", "yaw9"]) == 2
     assert signals.main([str(tmp_path / "nowhere")]) == 2
 
