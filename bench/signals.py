@@ -151,6 +151,11 @@ def period_of(epoch: int, phase: int) -> str:
     return f"{a}-{a + 19}"
 
 
+def stage_of(edges: list[float], reward: float) -> int:
+    """The bin of a task reward among the sorted stage edges (0: below the first)."""
+    return int(np.searchsorted(edges, reward, side="right"))
+
+
 def by_period(keys):
     """(period, stage) keys in the order of the periods' first epochs, then of the stages."""
     return sorted(keys, key=lambda k: (int(k[0].split("-")[0]), k[1]))
@@ -164,8 +169,7 @@ def staged_calls(calls: list[dict], edges: list[float], phase: int):
         r0 = before.get(c["episode"])
         before[c["episode"]] = float(c["task_reward"])
         if r0 is not None:
-            stage = int(np.searchsorted(edges, r0, side="right"))
-            yield c, period_of(int(c.get("epoch", 0)), phase), stage, r0
+            yield c, period_of(int(c.get("epoch", 0)), phase), stage_of(edges, r0), r0
 
 
 def stage_table(
@@ -249,7 +253,7 @@ def outcome_table(calls: list[dict], primitive: str, stages: list[float], phase:
     rows: dict[tuple[str, int], list[tuple[int, float]]] = defaultdict(list)
     for c, p, stage, r0 in staged_calls(calls, edges, phase):
         if c["primitive"] == primitive:
-            after = int(np.searchsorted(edges, float(c["task_reward"]), side="right"))
+            after = stage_of(edges, float(c["task_reward"]))
             rows[(p, stage)].append((after, float(c["task_reward"]) - r0))
     if not rows:
         return [f"(no {primitive} training calls after a first call logged)"]

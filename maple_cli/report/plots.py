@@ -86,6 +86,7 @@ def plot_skill_maps(skills: dict[tuple[str, str], list[SkillRow]], out: Path) ->
 
 
 def _plot_panel(ax, curves: dict[str, Curve], methods: list[str], ylabel: str) -> None:
+    """One panel: a line per method (in `methods` order) with its +-std band, on 0-100."""
     for m in [m for m in methods if m in curves]:
         c = curves[m]
         x, y, s = np.array(c.steps), np.array(c.mean), np.array(c.std)
