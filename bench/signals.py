@@ -68,9 +68,10 @@ def windows(eval_epochs: list[int]):
     return window
 
 
-def training_calls(run: Path) -> list[dict]:
-    """The run's logged training calls, discarded ones left out (read once per run)."""
-    return [c for c in read_calls(run, ("train",)) if not c.get("discard")]
+def kept_calls(run: Path, mode: str = "train") -> list[dict]:
+    """The run's logged calls of one mode (train, eval), discarded ones left out (read
+    once per run and mode)."""
+    return [c for c in read_calls(run, (mode,)) if not c.get("discard")]
 
 
 def training_table(
@@ -315,7 +316,7 @@ def main(argv: list[str] | None = None) -> int:
         agent = spec.agent
         names = control.atomic_entries(spec.task.controller, spec.task.gripper)
         epochs = [int(r["epoch"]) for r in rows]
-        calls = training_calls(run)
+        calls = kept_calls(run)
         text += [*training_table(run, calls, epochs, agent.gamma, agent.reward_scale), ""]
         text += [*atomic_table(calls, epochs, names), ""]
         if args.stages:
@@ -326,7 +327,7 @@ def main(argv: list[str] | None = None) -> int:
             phase = agent.high_entropy.epochs
             text += [*stage_table(calls, names, args.entry, args.stages, phase), ""]
             text += [*choice_table(calls, args.stages, phase, "training"), ""]
-            evals = read_calls(run, ("eval",))
+            evals = kept_calls(run, "eval")
             text += [*choice_table(evals, args.stages, phase, "evaluation"), ""]
             for prim in args.outcomes:
                 text += [*outcome_table(calls, prim, args.stages, phase), ""]
