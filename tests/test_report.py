@@ -703,6 +703,51 @@ def test_agent_peg_and_door_probes_on_real_runs(tmp_path: Path) -> None:
         door_latch.traces(lift, [7])
 
 
+def test_stack_grasp_probe_on_a_real_run(tmp_path: Path) -> None:
+    """bench/stack_grasp.py on a real (short) Stack run: a logged pose's quaternion reads
+    back as the controller's yaw, each episode's logged path is the one its summary
+    precedes (as long as its atomic steps), a yaw error folds onto the cube's faces, and
+    with --turn the plan's own grasp holds cube A (the counterfactual arms grasp what they
+    name); without it every arm's call is made from the same reset. A run without logged
+    poses is refused with the setting that logs them."""
+    from maple_cli.envs.factory import build_env
+    from maple_cli.logging.readers import iter_messages, read_episodes
+    from maple_cli.runner import saved_spec
+
+    sys.path.insert(0, str(ROOT / "bench"))
+    try:
+        import stack_grasp
+    finally:
+        sys.path.pop(0)
+    assert stack_grasp.face_error(-0.3, 0.3) == pytest.approx(0.0, abs=1e-9)
+    assert stack_grasp.face_error(-0.3 + math.pi / 4, 0.3) == pytest.approx(45.0)
+    assert stack_grasp.face_error(-0.3 + math.pi / 2 + 0.1, 0.3) == pytest.approx(5.7296, 1e-4)
+    with pytest.raises(SystemExit, match="atomic_poses true"):
+        stack_grasp.training_grasps(smoke_run("stack", tmp_path / "no_poses"), 0, 0.0)
+    run = smoke_run("stack", tmp_path, ["logging.atomic_poses=true"])
+    env = build_env(saved_spec(run / "spec.yaml"))
+    try:
+        env.reset(3)
+        q = dict(zip("xyzw", env.ctrl.quat_xyzw().tolist(), strict=True))
+        assert stack_grasp.site_yaw(q) == pytest.approx(env.ctrl.yaw(), abs=1e-6)
+        assert env.ctrl.yaw() == pytest.approx(stack_grasp.RESET_YAW, abs=0.1)
+    finally:
+        env.close()
+    steps = [e["atomic_steps"] for e in read_episodes(run, ("train",)).episodes]
+    paths = [m.data["poses"] for _, m in iter_messages(run, {"/train/eef_path"})]
+    assert steps and [len(p) for p in paths] == steps
+    grasps = stack_grasp.training_grasps(run, 0, stack_grasp.RESET_YAW)
+    assert grasps and all(turn >= 0 for turn, _, _ in grasps)
+    assert stack_grasp.rotation_table(grasps, 0)[2].startswith("| turn (rad) |")
+    turned = stack_grasp.trials(run, [7, 8], turned=True)
+    assert [r["plan"]["held"] for r in turned] == [True, True]
+    assert all(r["plan"]["finished"] for r in turned)
+    plain = stack_grasp.trials(run, [7], turned=False)[0]
+    assert plain["yaw_error"] == turned[0]["yaw_error"] and plain["ab"] == turned[0]["ab"]
+    text = stack_grasp.report(turned)
+    assert "| plan | 2/2 |" in "\n".join(text)
+
+
 def test_readme_shows_the_committed_tables_report() -> None:
     """The success table in the README is what `maple report bench/results/table --paper`
     prints from the committed records: a record added without re-pasting the table fails
