@@ -34,6 +34,7 @@ from probe_agent import load_agent
 from signals import kept_calls
 
 from maple_cli import run_folder as rf
+from maple_cli.control import yaw_of_quat
 from maple_cli.envs.factory import build_env
 from maple_cli.logging.readers import iter_messages
 from maple_cli.plans import state_names, to_unit
@@ -76,11 +77,17 @@ def grasp_once(env, grasp: int, world: dict, turned: bool) -> dict:
     }
 
 
-def trials(folder: Path, seeds: list[int], turned: bool) -> list[dict]:
-    """One row per seed: the reset's geometry and each arm's outcome."""
+def trials(
+    folder: Path, seeds: list[int], turned: bool, primitives: Path | None = None
+) -> list[dict]:
+    """One row per seed: the reset's geometry and each arm's outcome. `primitives`: a folder
+    of primitive files searched first (primitives/lift_cross: the original's order)."""
     spec, agent, _ = load_agent(folder)
     if spec.task.env != "Stack":
         raise SystemExit(f"error: {folder}: a {spec.task.env} run; this probe is Stack's")
+    if primitives is not None:
+        library = spec.library.model_copy(update={"dirs": [str(primitives.resolve())]})
+        spec = spec.model_copy(update={"library": library})
     env = build_env(spec)
     grasp = env.names.index("grasp")
     prim = env.library[grasp]
@@ -128,12 +135,6 @@ RESET_YAW = -math.pi / 2  # the arm's reset pose (robosuite's joint noise: +-0.0
 ROTATION_BINS = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0, 1.4, math.pi)
 
 
-def site_yaw(q: dict) -> float:
-    """The gripper-convention yaw (control.yaw's c) of a logged pose's quaternion."""
-    x, y, z, w = q["x"], q["y"], q["z"], q["w"]
-    return math.atan2(-2.0 * (x * y + w * z), 1.0 - 2.0 * (y * y + z * z))
-
-
 def training_grasps(run: Path, after: int, reset_yaw: float) -> list[tuple[float, bool, bool]]:
     """(yaw the grasp had to turn, finished, held after it) of every training grasp from
     epoch `after` on. A call's starting yaw is the logged end-effector path's pose before
@@ -156,7 +157,11 @@ def training_grasps(run: Path, after: int, reset_yaw: float) -> list[tuple[float
         if c["primitive"] != "grasp" or c["epoch"] < after or path is None:
             continue
         start = c["steps_used"] - c["atomic_steps"]
-        yaw0 = reset_yaw if start == 0 else site_yaw(path[start - 1]["orientation"])
+        yaw0 = (
+            reset_yaw
+            if start == 0
+            else yaw_of_quat(path[start - 1]["orientation"][k] for k in "xyzw")
+        )
         turn = abs(c["params_world"]["yaw"][0] - yaw0)
         out.append((turn, bool(c["primitive_success"]), c["task_reward"] >= HELD))
     return out
@@ -232,11 +237,16 @@ def main() -> None:
     ap.add_argument(
         "--turn", action="store_true", help="turn to each grasp's yaw first, as the plan does"
     )
+    ap.add_argument(
+        "--primitives",
+        type=Path,
+        help="a folder of primitive files used first (primitives/lift_cross)",
+    )
     args = ap.parse_args()
     torch.set_num_threads(1)
     after = saved_spec(args.run / rf.SPEC_YAML).agent.high_entropy.epochs
     text = rotation_table(training_grasps(args.run, after, RESET_YAW), after)
-    text += ["", *report(trials(args.run, args.seeds, args.turn))]
+    text += ["", *report(trials(args.run, args.seeds, args.turn, args.primitives))]
     print("\n".join(text))
 
 

@@ -41,6 +41,13 @@ def atomic_entries(mode: str, gripper: bool) -> tuple[str, ...]:
     )
 
 
+def yaw_of_quat(q_xyzw) -> float:
+    """The yaw c of a grip-site quaternion (x, y, z, w), as logged per atomic step: what
+    `ArmController.yaw` reads from the site's matrix."""
+    x, y, z, w = (float(v) for v in q_xyzw)
+    return math.atan2(-2.0 * (x * y + w * z), 1.0 - 2.0 * (y * y + z * z))
+
+
 def wrap_angle(a: float) -> float:
     """Angle in [-pi, pi)."""
     return (a + math.pi) % (2.0 * math.pi) - math.pi

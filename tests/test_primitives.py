@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from maple_cli.control import wrap_angle, yaw_of_quat
 from maple_cli.envs import build_env
 from maple_cli.primitives.interpreter import bind
 from maple_cli.spec.loader import load_library, load_primitive, load_spec
@@ -24,10 +25,29 @@ def env():
     e.close()
 
 
+@pytest.fixture(scope="module")
+def cross_env():
+    """Lift with primitives/lift_cross's grasp and push (path lift_cross)."""
+    spec = load_spec(ROOT / "specs/lift.yaml")
+    cross = ROOT / "primitives/lift_cross"
+    library = [
+        load_primitive(cross / f"{p.name}.yaml") if (cross / f"{p.name}.yaml").is_file() else p
+        for p in load_library(spec)
+    ]
+    e = build_env(spec, library=library)
+    yield e
+    e.close()
+
+
 def unit(env, bounds: str, world) -> np.ndarray:
     box = env.spec.workspace.bounds[bounds]
     lo, hi = np.asarray(box.low), np.asarray(box.high)
     return 2.0 * (np.asarray(world) - lo) / (hi - lo) - 1.0
+
+
+def unit_yaw(env, yaw: float) -> float:
+    lo, hi = env.spec.workspace.yaw_range
+    return 2.0 * (yaw - lo) / (hi - lo) - 1.0
 
 
 def call(env, name: str, params) -> dict:
@@ -105,6 +125,32 @@ def test_yaw_mapping_and_grasp_turns_to_it(env) -> None:
     want = lo + (hi - lo) * 0.75
     assert abs(env.ctrl.yaw() - want) < 0.2
     assert info["atomic_steps"] <= 20
+
+
+def test_lift_cross_crosses_while_it_turns(env, cross_env) -> None:
+    """A grasp that turns 1.4 rad and crosses 0.2 m: lift_hover holds its xy until the yaw
+    is reached (the turn drifts it some), lift_cross moves across while turning; both go
+    down only at the yaw, and lift_cross gets to the point in fewer steps (lift_hover: not
+    within the cap). The logged quaternions read as the controller's yaw."""
+    target = np.array([-0.25, 0.15, 0.83])
+    yaw = env.spec.workspace.yaw_range[1] - 0.05
+    u = [*unit(env, "grasp", target), unit_yaw(env, yaw)]
+    runs = {}
+    for name, e in (("hover", env), ("cross", cross_env)):
+        e.reset(0)
+        info = call(e, "grasp", u)
+        assert yaw_of_quat(e.ctrl.quat_xyzw()) == pytest.approx(e.ctrl.yaw(), abs=1e-9)
+        path = np.array(info["eef"])
+        err = np.array([abs(wrap_angle(yaw - yaw_of_quat(q))) for q in path[:, 3:7]])
+        turning = err > 0.2
+        assert turning[:5].all() and not turning[-1]
+        lift = e.spec.workspace.lift_height
+        assert np.all(path[turning, 2] > lift - 0.05)  # no descent before the yaw
+        left = np.linalg.norm(path[turning][-1, :2] - target[:2])  # xy left at the yaw
+        near = np.linalg.norm(path[:, :3] - target, axis=1) < 0.02
+        runs[name] = left, int(np.argmax(near)) if near.any() else len(path) + 1
+    assert runs["cross"][0] < 0.05 < 0.1 < runs["hover"][0], runs
+    assert runs["cross"][1] < runs["hover"][1], runs
 
 
 def test_padded_parameters_are_truncated(env) -> None:

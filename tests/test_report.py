@@ -704,8 +704,8 @@ def test_agent_peg_and_door_probes_on_real_runs(tmp_path: Path) -> None:
 
 
 def test_stack_grasp_probe_on_a_real_run(tmp_path: Path) -> None:
-    """bench/stack_grasp.py on a real (short) Stack run: a logged pose's quaternion reads
-    back as the controller's yaw, each episode's logged path is the one its summary
+    """bench/stack_grasp.py on a real (short) Stack run: the reset's yaw is RESET_YAW,
+    each episode's logged path is the one its summary
     precedes (as long as its atomic steps), a yaw error folds onto the cube's faces, and
     with --turn the plan's own grasp holds cube A (the counterfactual arms grasp what they
     name); without it every arm's call is made from the same reset. A run without logged
@@ -728,8 +728,6 @@ def test_stack_grasp_probe_on_a_real_run(tmp_path: Path) -> None:
     env = build_env(saved_spec(run / "spec.yaml"))
     try:
         env.reset(3)
-        q = dict(zip("xyzw", env.ctrl.quat_xyzw().tolist(), strict=True))
-        assert stack_grasp.site_yaw(q) == pytest.approx(env.ctrl.yaw(), abs=1e-6)
         assert env.ctrl.yaw() == pytest.approx(stack_grasp.RESET_YAW, abs=0.1)
     finally:
         env.close()

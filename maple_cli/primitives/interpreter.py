@@ -153,8 +153,10 @@ class ProgramRun:
             return None
         if ph.path == "direct":
             return ctrl.toward(st.target, st.yaw, grip)
-        # lift-hover-lower: up to the travel height (turning to the yaw there), across at it,
-        # then down onto the goal; the descent starts only once the yaw is reached
+        # lift-hover-lower: up to the travel height (turning to the yaw on the way), across
+        # at it, then down onto the goal; the descent starts only once the yaw is reached.
+        # lift_hover crosses once the yaw is reached, lift_cross while it turns (the
+        # original's order: its LIFTED state moves across and turns together)
         xy = math.hypot(err[0], err[1])
         if st.hovering:
             st.hovering = xy < 2.0 * ph.tol
@@ -163,7 +165,7 @@ class ProgramRun:
         height = max(self.lift_height, st.target[2])
         if st.hovering:
             goal = st.target
-        elif pos[2] >= height - ph.tol and yaw_ok:
+        elif pos[2] >= height - ph.tol and (yaw_ok or ph.path == "lift_cross"):
             goal = np.array([st.target[0], st.target[1], height])
         else:
             goal = np.array([pos[0], pos[1], height])

@@ -52,8 +52,10 @@ class MoveTo(Strict):
     yaw: str | None = None
     """A yaw parameter's name; none holds the current yaw."""
     gripper: Gripper = "hold"
-    path: Literal["direct", "lift_hover"] = "direct"
-    """lift_hover: up to workspace.lift_height, across at that height, then down."""
+    path: Literal["direct", "lift_hover", "lift_cross"] = "direct"
+    """lift_hover: up to workspace.lift_height turning to the yaw, across at that height
+    once the yaw is reached, then down; lift_cross: the same, but across while it turns (the
+    original's order, faster for large turns); both go down only at the yaw."""
     tol: Tolerance = 0.02
     """Distance (metres) within which the target counts as reached."""
     yaw_tol: float = Field(0.20, gt=0, le=MAX_ANGLE)
