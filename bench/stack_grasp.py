@@ -13,13 +13,15 @@ opening away from cube B), the plan's position (`cubeA + [0, 0, -0.005]`) with t
 policy's yaw, and the plan's grasp. Each call's outcome: cube A held after it (robosuite's
 own grasp test), and cube B pushed more than 5 mm across the table. Per call of the
 policy's own arm: the yaw error against the nearest face-aligned yaw (0-45 degrees), the
-position error (xy, z), the atomic steps used and whether the primitive finished (its step
-cap stops it otherwise). `--turn` makes each grasp follow the plan's turn (a push with no
-displacement to above the grasp's point at its yaw, then a release), so that no yaw is
-left to turn inside the grasp's step cap. Which arm lifts the hold rate tells whether the
-yaw, the position or neither is what misses (issue #14, the Stack cell). Give seeds
-outside the run's evaluation seeds (drawn from SeedSequence([seed, 1]); small integers are
-not among them).
+position error (xy; z against the cube where the reset finds it, 1 cm above its resting
+height, as robosuite spawns it), the atomic steps used and whether the primitive finished
+(its step cap stops it otherwise). `--primitives primitives/lift_cross` builds the task
+with the original's crossing order. `--turn` makes each grasp follow the plan's turn (a
+push with no displacement to above the grasp's point at its yaw, then a release), so that
+no yaw is left to turn inside the grasp's step cap. Which arm lifts the hold rate tells
+whether the yaw, the position or neither is what misses (issue #14, the Stack cell). Give
+seeds outside the run's evaluation seeds (drawn from SeedSequence([seed, 1]); small
+integers are not among them).
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ from probe_agent import load_agent
 from signals import kept_calls
 
 from maple_cli import run_folder as rf
-from maple_cli.control import yaw_of_quat
+from maple_cli.control import wrap_angle, yaw_of_quat
 from maple_cli.envs.factory import build_env
 from maple_cli.logging.readers import iter_messages
 from maple_cli.plans import state_names, to_unit
@@ -43,6 +45,12 @@ from maple_cli.runner import saved_spec
 
 TURN_Z = 0.85  # the plan's turn height, 1 cm above a resting cube A's top
 ARMS = ("policy", "plan yaw", "plan position", "plan")
+
+HELD = 1.1
+"""Task reward after a call at or above which cube A is held: robosuite pays max(stage) x
+reward_scale / 2, grasped 0.5 x 2.5 = 1.25 at least, not grasped 0.25 x 2.5 at most."""
+RESET_YAW = -math.pi / 2  # the arm's reset pose (robosuite's joint noise: +-0.05 rad)
+ROTATION_BINS = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0, 1.4, math.pi)
 
 
 def face_error(gripper_yaw: float, cube_yaw: float) -> float:
@@ -128,13 +136,6 @@ def trials(
     return rows
 
 
-HELD = 1.1
-"""Task reward after a call at or above which cube A is held: robosuite pays max(stage) x
-reward_scale / 2, grasped 0.5 x 2.5 = 1.25 at least, not grasped 0.25 x 2.5 at most."""
-RESET_YAW = -math.pi / 2  # the arm's reset pose (robosuite's joint noise: +-0.05 rad)
-ROTATION_BINS = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0, 1.4, math.pi)
-
-
 def training_grasps(run: Path, after: int, reset_yaw: float) -> list[tuple[float, bool, bool]]:
     """(yaw the grasp had to turn, finished, held after it) of every training grasp from
     epoch `after` on. A call's starting yaw is the logged end-effector path's pose before
@@ -162,7 +163,7 @@ def training_grasps(run: Path, after: int, reset_yaw: float) -> list[tuple[float
             if start == 0
             else yaw_of_quat(path[start - 1]["orientation"][k] for k in "xyzw")
         )
-        turn = abs(c["params_world"]["yaw"][0] - yaw0)
+        turn = abs(wrap_angle(c["params_world"]["yaw"][0] - yaw0))
         out.append((turn, bool(c["primitive_success"]), c["task_reward"] >= HELD))
     return out
 
