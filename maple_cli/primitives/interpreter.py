@@ -153,10 +153,9 @@ class ProgramRun:
             return None
         if ph.path == "direct":
             return ctrl.toward(st.target, st.yaw, grip)
-        # lift-hover-lower: up to the travel height (turning to the yaw on the way), across
-        # at it, then down onto the goal; the descent starts only once the yaw is reached.
-        # lift_hover crosses once the yaw is reached, lift_cross while it turns (the
-        # original's order: its LIFTED state moves across and turns together)
+        # lift-hover-lower: up to the travel height, turning to the yaw on the way; across at
+        # it (lift_hover once the yaw is reached, lift_cross while still turning: the
+        # original's order); down onto the goal only once the yaw is reached
         xy = math.hypot(err[0], err[1])
         if st.hovering:
             st.hovering = xy < 2.0 * ph.tol
