@@ -50,7 +50,7 @@ HELD = 1.1
 """Task reward after a call at or above which cube A is held: robosuite pays max(stage) x
 reward_scale / 2, grasped 0.5 x 2.5 = 1.25 at least, not grasped 0.25 x 2.5 at most."""
 RESET_YAW = -math.pi / 2  # the arm's reset pose (robosuite's joint noise: +-0.05 rad)
-ROTATION_BINS = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0, 1.4, math.pi)
+ROTATION_BINS = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0, 1.4, 3.2)  # a wrapped turn is at most pi
 
 
 def face_error(gripper_yaw: float, cube_yaw: float) -> float:
