@@ -41,11 +41,17 @@ def atomic_entries(mode: str, gripper: bool) -> tuple[str, ...]:
     )
 
 
+def quat_yaw(q_wxyz) -> float:
+    """Yaw about world z of a MuJoCo (w, x, y, z) quaternion."""
+    w, x, y, z = (float(v) for v in q_wxyz)
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
 def yaw_of_quat(q_xyzw) -> float:
     """The yaw c of a grip-site quaternion (x, y, z, w), as logged per atomic step: what
-    `ArmController.yaw` reads from the site's matrix."""
-    x, y, z, w = (float(v) for v in q_xyzw)
-    return math.atan2(-2.0 * (x * y + w * z), 1.0 - 2.0 * (y * y + z * z))
+    `ArmController.yaw` reads from the site's matrix (c is minus the world yaw)."""
+    x, y, z, w = q_xyzw
+    return -quat_yaw((w, x, y, z))
 
 
 def wrap_angle(a: float) -> float:

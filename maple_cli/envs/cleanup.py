@@ -26,6 +26,7 @@ from robosuite.models.objects import BoxObject, CompositeObject
 from robosuite.models.tasks import ManipulationTask
 from robosuite.utils.mjcf_utils import add_to_dict
 
+from maple_cli.control import quat_yaw
 from maple_cli.envs.table_task import TableTopTask, table_arena
 
 BIN_REL_XY = np.array([-0.175, -0.175])
@@ -45,12 +46,6 @@ JELLO_SUCCESS_DIST = 0.10
 def yaw_quat_wxyz(yaw: float) -> np.ndarray:
     """Quaternion (w, x, y, z) of a rotation by `yaw` about world z (MuJoCo's order)."""
     return np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
-
-
-def quat_yaw_wxyz(q: np.ndarray) -> float:
-    """Yaw about world z of a MuJoCo (w, x, y, z) quaternion."""
-    w, x, y, z = q
-    return float(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
 
 
 def look_at_camera(name: str, pos, target) -> ET.Element:
@@ -231,8 +226,8 @@ class Cleanup(TableTopTask):
         """Object yaw about world z (rad), for grasp and push plans."""
         d = self.sim.data
         return {
-            "spam": quat_yaw_wxyz(d.body_xquat[self.spam_body_id]),
-            "jello": quat_yaw_wxyz(d.body_xquat[self.jello_body_id]),
+            "spam": quat_yaw(d.body_xquat[self.spam_body_id]),
+            "jello": quat_yaw(d.body_xquat[self.jello_body_id]),
             "bin": 0.0,
             "corner_target": 0.0,
         }

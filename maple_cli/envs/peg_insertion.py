@@ -30,7 +30,8 @@ from robosuite.models.tasks import ManipulationTask
 from robosuite.utils.mjcf_utils import add_to_dict
 from robosuite.utils.observables import sensor
 
-from maple_cli.envs.cleanup import look_at_camera, quat_yaw_wxyz, yaw_quat_wxyz
+from maple_cli.control import quat_yaw
+from maple_cli.envs.cleanup import look_at_camera, yaw_quat_wxyz
 from maple_cli.envs.table_task import TableTopTask, table_arena
 
 HOLE_REL = np.array([0.0, -0.30, 0.10])
@@ -229,7 +230,7 @@ class PegInsertion(TableTopTask):
 
     def maple_yaws(self) -> dict[str, float]:
         """Yaw about world z (rad): the peg's axis, and the hole axis (-pi/2 = world -y)."""
-        y = quat_yaw_wxyz(self.sim.data.body_xquat[self.peg_body_id])
+        y = quat_yaw(self.sim.data.body_xquat[self.peg_body_id])
         return {
             "peg_handle": y,
             "peg": y,

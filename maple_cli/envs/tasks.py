@@ -27,8 +27,6 @@ can build it.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from robosuite.environments.manipulation.door import Door
 from robosuite.environments.manipulation.lift import Lift
@@ -41,18 +39,13 @@ from robosuite.models.tasks import ManipulationTask
 from robosuite.utils.mjcf_utils import CustomMaterial
 from robosuite.utils.placement_samplers import UniformRandomSampler
 
+from maple_cli.control import quat_yaw
 from maple_cli.envs.lean_task import LeanTaskCode
 from maple_cli.envs.table_task import table_arena
 from maple_cli.spec import SpecError
 
 TABLE_OFFSET = (-0.075, 0.0, 0.8)
 """Reference table offset of the table-top tasks (the original fork's `table_offset`)."""
-
-
-def quat_yaw(q_wxyz: np.ndarray) -> float:
-    """Yaw about world z of a MuJoCo (w, x, y, z) quaternion."""
-    w, x, y, z = q_wxyz
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 class MapleTask(LeanTaskCode):
