@@ -48,6 +48,15 @@ def load_agent(folder: Path):
     return spec, agent, state
 
 
+def newest(state: dict, n: int) -> tuple[np.ndarray, torch.Tensor]:
+    """Buffer indices of a checkpoint's newest `n` transitions (newest first) and their
+    observations: the states the policy is being trained on now."""
+    buf = state["buffer"]
+    size, ptr = int(buf["size"]), int(buf["ptr"])
+    idx = (ptr - 1 - np.arange(min(n, size))) % max(size, 1)
+    return idx, torch.as_tensor(np.asarray(buf["obs"])[idx], dtype=torch.float32)
+
+
 def greedy_episodes(
     folder: Path,
     env_name: str,
@@ -95,10 +104,7 @@ def probe(folder: Path, n: int, samples: int = 8) -> dict:
     spec, agent, state = load_agent(folder)
     k = agent.k
     buf = state["buffer"]
-    size = int(buf["size"])
-    ptr = int(buf["ptr"])
-    idx = (ptr - 1 - np.arange(min(n, size))) % max(size, 1)
-    obs = torch.as_tensor(np.asarray(buf["obs"])[idx], dtype=torch.float32)
+    idx, obs = newest(state, n)
     actions = np.asarray(buf["action"])[idx]
     rewards = np.asarray(buf["reward"])[idx]
     call = torch.as_tensor(np.asarray(buf["call_index"])[idx].astype(np.int64))

@@ -746,6 +746,56 @@ def test_stack_grasp_probe_on_a_real_run(tmp_path: Path) -> None:
     assert "| plan | 2/2 |" in "\n".join(text)
 
 
+def test_param_slope_probe_on_a_real_run(tmp_path: Path) -> None:
+    """bench/param_slope.py on a real (short) Lift run: a row per used parameter of every
+    primitive, each slope the median of the per-state slopes a central finite difference of
+    the critic gives, each Q profile the mean Q with that parameter set; the reward bins
+    count every stored call of the primitive once, oldest window first. An unknown primitive
+    is refused naming the library."""
+    import numpy as np
+    import torch
+
+    sys.path.insert(0, str(ROOT / "bench"))
+    try:
+        import param_slope
+        import probe_agent
+    finally:
+        sys.path.pop(0)
+    run = smoke_run("lift", tmp_path)
+    out = param_slope.slopes(run, n=64)
+    spec, agent, state = probe_agent.load_agent(run)
+    names = list(spec.library.names)
+    grasp = names.index("grasp")
+    assert [(r["primitive"], r["dim"]) for r in out["rows"] if r["primitive"] == "grasp"] == [
+        ("grasp", j) for j in range(4)
+    ]
+    assert all(0.0 <= r["at_edge"] <= 1.0 and 0.5 <= r["slope_agree"] <= 1.0 for r in out["rows"])
+    buf = state["buffer"]
+    size = int(buf["size"])
+    _, obs = probe_agent.newest(state, 64)
+    with torch.no_grad():
+        greedy = torch.tanh(agent._mean_log_std(agent.heads(obs))[0])
+
+        def q_with(j: int, value: torch.Tensor) -> torch.Tensor:
+            x = greedy.clone()
+            x[grasp, :, j] = value
+            return agent.critic.all_primitives(obs, x, frozen=True).min(0).values[grasp]
+
+        for r in (r for r in out["rows"] if r["primitive"] == "grasp"):
+            j, h = r["dim"], 1e-4
+            v = greedy[grasp, :, j]
+            fd = (q_with(j, v + h) - q_with(j, v - h)) / (2 * h)
+            assert r["slope_median"] == pytest.approx(float(fd.median()), rel=0.05, abs=1e-3)
+            assert r["q_profile"][-1] == pytest.approx(float(q_with(j, torch.ones(1)).mean()))
+    windows = param_slope.reward_bins(run, "grasp", 3)
+    actions = np.asarray(buf["action"])[:size]
+    assert windows[0]["transitions"][0] == 0 and windows[-1]["transitions"][1] == size
+    assert sum(c["n"] for w in windows for c in w["bins"]) == int((actions == grasp).sum())
+    assert all(w["calls"] == sum(c["n"] for c in w["bins"]) for w in windows)
+    with pytest.raises(SystemExit, match="library: atomic"):
+        param_slope.reward_bins(run, "wipe", 0)
+
+
 def test_readme_shows_the_committed_tables_report() -> None:
     """The success table in the README is what `maple report bench/results/table --paper`
     prints from the committed records: a record added without re-pasting the table fails
