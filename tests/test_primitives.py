@@ -25,16 +25,27 @@ def env():
     e.close()
 
 
+def lift_with(*dirs: str):
+    """Lift whose library takes each primitive from the first of `dirs` that has it."""
+    spec = load_spec(ROOT / "specs/lift.yaml")
+    spec = spec.model_copy(
+        update={"library": spec.library.model_copy(update={"dirs": [str(ROOT / d) for d in dirs]})}
+    )
+    return build_env(spec)
+
+
 @pytest.fixture(scope="module")
 def cross_env():
     """Lift with primitives/lift_cross's grasp and push (path lift_cross)."""
-    spec = load_spec(ROOT / "specs/lift.yaml")
-    cross = ROOT / "primitives/lift_cross"
-    library = [
-        load_primitive(cross / f"{p.name}.yaml") if (cross / f"{p.name}.yaml").is_file() else p
-        for p in load_library(spec)
-    ]
-    e = build_env(spec, library=library)
+    e = lift_with("primitives/lift_cross")
+    yield e
+    e.close()
+
+
+@pytest.fixture(scope="module")
+def original_env():
+    """Lift with the original's grasp (primitives/original) and push (lift_cross)."""
+    e = lift_with("primitives/original", "primitives/lift_cross")
     yield e
     e.close()
 
@@ -151,6 +162,23 @@ def test_lift_cross_crosses_while_it_turns(env, cross_env) -> None:
         runs[name] = left, int(np.argmax(near)) if near.any() else len(path) + 1
     assert runs["cross"][0] < 0.05 < 0.1 < runs["hover"][0], runs
     assert runs["cross"][1] < runs["hover"][1], runs
+
+
+def test_the_originals_grasp_closes_from_the_reach(cross_env, original_env) -> None:
+    """The original's grasp closes the gripper from the step the point is reached (its
+    REACHED state), lift_cross's grasp only after two more steps open: the same path and
+    step count, but at the end the original's fingers have closed for 5 steps (shut: the
+    gripper needs 4; the gap ~5 mm and closing) and lift_cross's for 3 (a ~32 mm gap, and a
+    held gripper keeps that command: ~22 mm is as far as it ever closes)."""
+    target = np.array([-0.1, 0.1, 0.90])  # in the air: nothing stops the fingers
+    ends = {}
+    for name, e in (("cross", cross_env), ("original", original_env)):
+        e.reset(0)
+        info = call(e, "grasp", [*unit(e, "grasp", target), unit_yaw(e, e.ctrl.yaw())])
+        assert info["primitive_success"]
+        ends[name] = info["atomic_steps"], float(np.abs(e.env.sim.data.qpos[7:9]).sum())
+    assert ends["cross"][0] == ends["original"][0]
+    assert ends["original"][1] < 0.01 < 0.02 < ends["cross"][1], ends
 
 
 def test_padded_parameters_are_truncated(env) -> None:

@@ -796,6 +796,29 @@ def test_param_slope_probe_on_a_real_run(tmp_path: Path) -> None:
         param_slope.reward_bins(run, "wipe", 0)
 
 
+def test_grasp_hold_probe_on_real_lift() -> None:
+    """bench/grasp_hold.py on real Lift: a grasp at the cube's centre lifts it with every
+    library, one 6 cm off does not. A bad seed range and an unknown point are refused."""
+    sys.path.insert(0, str(ROOT / "bench"))
+    try:
+        import grasp_hold
+    finally:
+        sys.path.pop(0)
+    spec = ROOT / "specs" / "lift.yaml"
+    rows = {
+        lib: grasp_hold.holds(spec, "cube", lib, [0.0, 0.06], [7, 8], 1.5708, False)
+        for lib in ("default", "original")
+    }
+    for lib, (centre, off) in rows.items():
+        assert (centre["finished"], centre["lifted"]) == (2, 2), lib
+        assert off["lifted"] == 0, lib
+    assert grasp_hold.seed_range("7-9") == [7, 8, 9]
+    with pytest.raises(argparse.ArgumentTypeError, match="FIRST-LAST"):
+        grasp_hold.seed_range("9-7")
+    with pytest.raises(SystemExit, match="not a point of this task"):
+        grasp_hold.holds(spec, "cubeZ", "default", [0.0], [7], None, False)
+
+
 def test_readme_shows_the_committed_tables_report() -> None:
     """The success table in the README is what `maple report bench/results/table --paper`
     prints from the committed records: a record added without re-pasting the table fails
