@@ -7,8 +7,9 @@ Per seed the task is reset and one grasp call made at OBJECT's point + (d, d, -5
 offset d in mm (along x and y both: sqrt(2) d from the centre, as a policy's grasp misses),
 at the object's aligned yaw nearest the reset pose (`grip_yaw(OBJECT_yaw, period)`, the
 plans' helper; `--avoid POINT`: the aligned yaw whose fingers open across the direction to
-POINT, as Stack's plan takes it, often a larger turn; without --period the gripper's own
-yaw, no turn); then a reach 12 cm straight
+POINT, as Stack's plan takes it, often a larger turn; `--yaw U`: the yaw parameter U in
+[-1, 1] whatever the object, 0 the reset pose, +-1 the range's edges; without either the
+gripper's own yaw, no turn); then a reach 12 cm straight
 up with the gripper held. Counted per library: the grasp finished inside its step cap, the
 object lifted more than 5 cm by the reach, the grasp's mean atomic steps. `--turn` makes the
 plan's turn come first (bench/stack_grasp.py's: a push with no displacement above the point
@@ -30,6 +31,7 @@ from stack_grasp import turn
 
 from maple_cli.envs.factory import build_env
 from maple_cli.plans import state_names, to_unit
+from maple_cli.primitives.interpreter import bind
 from maple_cli.spec.loader import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -48,7 +50,8 @@ LIFTED = 0.05
 
 
 def holds(spec_path: Path, obj: str, library: str, offsets: list[float], seeds: list[int],
-          period: float | None, turned: bool, avoid: str | None = None) -> list[dict]:  # fmt: skip
+          period: float | None, turned: bool, avoid: str | None = None,
+          yaw_unit: float | None = None) -> list[dict]:  # fmt: skip
     """One row per offset (m): grasps finished, objects lifted, mean atomic steps."""
     spec = load_spec(spec_path)
     dirs = [str(ROOT / d) for d in LIBRARIES[library]]
@@ -61,6 +64,7 @@ def holds(spec_path: Path, obj: str, library: str, offsets: list[float], seeds: 
                     f"error: {name}: not a point of this task ({', '.join(env.points())})"
                 )
         grasp, reach = env.names.index("grasp"), env.names.index("reach")
+        prim = env.library[grasp]
         rows = []
         for off in offsets:
             row = {"offset": off, "finished": 0, "lifted": 0, "steps": 0}
@@ -72,11 +76,14 @@ def holds(spec_path: Path, obj: str, library: str, offsets: list[float], seeds: 
                 if period is not None:
                     away = None if avoid is None else names[avoid] - start
                     yaw = names["grip_yaw"](names[f"{obj}_yaw"], period, away)
+                if yaw_unit is not None:  # the grasp's own mapping of its yaw entry
+                    unit = np.array([0.0, 0.0, 0.0, yaw_unit])
+                    yaw = float(bind(prim, unit, env.spec.workspace, env.atomic_dim)["yaw"][0])
                 pos = start + np.array([off, off, -BELOW])
                 if turned:
                     turn(env, pos, yaw)
                 world = {"pos": pos, "yaw": np.array([yaw])}
-                _, _, _, info = env.step(grasp, to_unit(env.library[grasp], world, env))
+                _, _, _, info = env.step(grasp, to_unit(prim, world, env))
                 up = {"pos": start + np.array([0.0, 0.0, LIFT])}
                 env.step(reach, to_unit(env.library[reach], up, env))
                 row["finished"] += int(info["primitive_success"])
@@ -102,6 +109,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("object", help="a point of the task, e.g. cubeA, can")
     ap.add_argument("--period", type=float, help="the object's yaw symmetry (cube: pi / 2)")
     ap.add_argument("--avoid", help="a point the fingers open across (Stack's plan: cubeB)")
+    ap.add_argument("--yaw", type=float, help="a fixed yaw parameter in [-1, 1]")
     ap.add_argument("--turn", action="store_true", help="the plan's turn before each grasp")
     ap.add_argument("--offsets", default="0,12,20", help="mm, comma-separated")
     ap.add_argument("--seeds", type=seed_range, default=seed_range("7-26"))
@@ -110,6 +118,7 @@ def main(argv: list[str] | None = None) -> int:
     offsets = [float(v) / 1000 for v in args.offsets.split(",")]
     n = len(args.seeds)
     where = f" (avoiding {args.avoid})" if args.avoid else ""
+    where += f" at yaw parameter {args.yaw:+.1f}" if args.yaw is not None else ""
     start = "after the turn" if args.turn else "from the reset"
     print(f"{args.spec} {args.object}{where}, seeds {args.seeds[0]}-{args.seeds[-1]}, {start}\n")
     cols = " | ".join(f"{o * 1000:.0f} mm: finished, lifted, steps" for o in offsets)
@@ -119,7 +128,15 @@ def main(argv: list[str] | None = None) -> int:
         if lib not in LIBRARIES:
             raise SystemExit(f"error: --libraries: {lib}: one of {', '.join(LIBRARIES)}")
         rows = holds(
-            args.spec, args.object, lib, offsets, args.seeds, args.period, args.turn, args.avoid
+            args.spec,
+            args.object,
+            lib,
+            offsets,
+            args.seeds,
+            args.period,
+            args.turn,
+            args.avoid,
+            args.yaw,
         )
         cells = " | ".join(
             f"{r['finished']}/{n}, {r['lifted']}/{n}, {r['steps']:.1f}" for r in rows

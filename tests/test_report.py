@@ -798,7 +798,8 @@ def test_param_slope_probe_on_a_real_run(tmp_path: Path) -> None:
 
 def test_grasp_hold_probe_on_real_lift() -> None:
     """bench/grasp_hold.py on real Lift: a grasp at the cube's centre lifts it with every
-    library, one 6 cm off does not. A bad seed range and an unknown point are refused."""
+    library, one 6 cm off does not, one at the yaw range's edge does not finish. A bad seed
+    range and an unknown point are refused."""
     sys.path.insert(0, str(ROOT / "bench"))
     try:
         import grasp_hold
@@ -812,6 +813,9 @@ def test_grasp_hold_probe_on_real_lift() -> None:
     for lib, (centre, off) in rows.items():
         assert (centre["finished"], centre["lifted"]) == (2, 2), lib
         assert off["lifted"] == 0, lib
+    # at the yaw range's edge (~1.5 rad from the reset) the grasp does not finish in its cap
+    (edge,) = grasp_hold.holds(spec, "cube", "default", [0.0], [7, 8], None, False, None, 1.0)
+    assert edge["finished"] == 0 and edge["steps"] == 20
     assert grasp_hold.seed_range("7-9") == [7, 8, 9]
     with pytest.raises(argparse.ArgumentTypeError, match="FIRST-LAST"):
         grasp_hold.seed_range("9-7")
