@@ -9,11 +9,11 @@ at the object's aligned yaw nearest the reset pose (`grip_yaw(OBJECT_yaw, period
 plans' helper; `--avoid POINT`: the aligned yaw whose fingers open across the direction to
 POINT, as Stack's plan takes it, often a larger turn; `--yaw U`: the yaw parameter U in
 [-1, 1] whatever the object, 0 the reset pose, +-1 the range's edges; without either the
-gripper's own yaw, no turn); then a reach 12 cm straight
-up with the gripper held. Counted per library: the grasp finished inside its step cap, the
-object lifted more than 5 cm by the reach, the grasp's mean atomic steps. `--turn` makes the
-plan's turn come first (bench/stack_grasp.py's: a push with no displacement above the point
-at the yaw, then a release), so that no yaw is left to turn inside the grasp. Libraries:
+gripper's own yaw, no turn); then a reach 12 cm straight up with the gripper held. Counted
+per library: the grasp finished inside its step cap, the object lifted more than 5 cm by the
+reach, the grasp's mean atomic steps. `--turn` makes the plan's turn come first
+(bench/stack_grasp.py's: a push with no displacement above the point at the yaw, then a
+release), so that no yaw is left to turn inside the grasp. Libraries:
 `default` (primitives/), `lift_cross` (primitives/lift_cross: the original's crossing order),
 `original` (primitives/original then lift_cross: that order and the original's grasp, whose
 gripper closes from the moment the point is reached). Seeds are resets, not evaluation

@@ -42,6 +42,8 @@ WINDOWS = 6
 
 
 def slopes(folder: Path, n: int) -> dict:
+    """One row per primitive and used parameter over the newest `n` transitions: the greedy
+    value, its share at the edge, the critic's slope there and Q over the GRID."""
     spec, agent, state = load_agent(folder)
     env = build_env(spec)
     names, dims = list(env.names), list(env.param_dims)
@@ -93,6 +95,9 @@ def reward_bins(folder: Path, primitive: str, dim: int) -> list[dict]:
     if primitive not in names:
         raise SystemExit(f"error: --bins: no primitive '{primitive}' (library: {', '.join(names)})")
     buf = state["buffer"]
+    width = np.asarray(buf["params"]).shape[1]
+    if not 0 <= dim < width:
+        raise SystemExit(f"error: --bins {primitive}:{dim}: DIM runs 0-{width - 1}")
     size, ptr, cap = int(buf["size"]), int(buf["ptr"]), int(buf["capacity"])
     order = np.arange(size) if size < cap else (ptr + np.arange(size)) % cap  # oldest first
     action = np.asarray(buf["action"])[order]

@@ -751,7 +751,7 @@ def test_param_slope_probe_on_a_real_run(tmp_path: Path) -> None:
     primitive, each slope the median of the per-state slopes a central finite difference of
     the critic gives, each Q profile the mean Q with that parameter set; the reward bins
     count every stored call of the primitive once, oldest window first. An unknown primitive
-    is refused naming the library."""
+    is refused naming the library, a parameter index past the padded width naming its range."""
     import numpy as np
     import torch
 
@@ -794,6 +794,8 @@ def test_param_slope_probe_on_a_real_run(tmp_path: Path) -> None:
     assert all(w["calls"] == sum(c["n"] for c in w["bins"]) for w in windows)
     with pytest.raises(SystemExit, match="library: atomic"):
         param_slope.reward_bins(run, "wipe", 0)
+    with pytest.raises(SystemExit, match="DIM runs 0-"):
+        param_slope.reward_bins(run, "grasp", 99)
 
 
 def test_grasp_hold_probe_on_real_lift() -> None:
