@@ -53,10 +53,8 @@ def holds(spec_path: Path, obj: str, library: str, offsets: list[float], seeds: 
           period: float | None, turned: bool, avoid: str | None = None,
           yaw_unit: float | None = None) -> list[dict]:  # fmt: skip
     """One row per offset (m): grasps finished, objects lifted, mean atomic steps."""
-    spec = load_spec(spec_path)
-    dirs = [str(ROOT / d) for d in LIBRARIES[library]]
-    spec = spec.model_copy(update={"library": spec.library.model_copy(update={"dirs": dirs})})
-    env = build_env(spec)
+    dirs = ",".join(str(ROOT / d) for d in LIBRARIES[library])
+    env = build_env(load_spec(spec_path, overrides=[f"library.dirs=[{dirs}]"]))
     try:
         for name in (obj, avoid or obj):
             if name not in env.points():

@@ -41,10 +41,10 @@ WINDOWS = 6
 """Successive buffer windows of `--bins`, oldest first."""
 
 
-def slopes(folder: Path, n: int) -> dict:
-    """One row per primitive and used parameter over the newest `n` transitions: the greedy
-    value, its share at the edge, the critic's slope there and Q over the GRID."""
-    spec, agent, state = load_agent(folder)
+def slopes(spec, agent, state: dict, n: int) -> dict:
+    """One row per primitive and used parameter over the newest `n` transitions of a loaded
+    checkpoint (`load_agent`): the greedy value, its share at the edge, the critic's slope
+    there and Q over the GRID."""
     env = build_env(spec)
     names, dims = list(env.names), list(env.param_dims)
     env.close()
@@ -80,17 +80,15 @@ def slopes(folder: Path, n: int) -> dict:
                 "q_profile": profile,
             })  # fmt: skip
     return {
-        "run": str(folder),
         "epoch": state.get("counters", {}).get("epoch"),
         "transitions": len(idx),
         "rows": rows,
     }
 
 
-def reward_bins(folder: Path, primitive: str, dim: int) -> list[dict]:
-    """Per buffer window (oldest first): its calls of `primitive`, their mean parameter `dim`,
-    and per bin of that parameter the count and mean stored reward."""
-    spec, _, state = load_agent(folder)
+def reward_bins(spec, state: dict, primitive: str, dim: int) -> list[dict]:
+    """Per buffer window of a loaded checkpoint (oldest first): its calls of `primitive`,
+    their mean parameter `dim`, and per bin of that parameter the count and mean reward."""
     names = list(spec.library.names)
     if primitive not in names:
         raise SystemExit(f"error: --bins: no primitive '{primitive}' (library: {', '.join(names)})")
@@ -128,7 +126,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", type=Path, help="also write the numbers here")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
-    out = slopes(args.run, args.n)
+    spec, agent, state = load_agent(args.run)
+    out = {"run": str(args.run), **slopes(spec, agent, state, args.n)}
     print(f"{out['run']}: epoch {out['epoch']}, {out['transitions']} newest transitions\n")
     grid = " | ".join(f"Q at {g:+.1f}" for g in GRID)
     print(f"| primitive | dim | greedy (median) | at edge | dQ/dx (median) | same sign | {grid} |")
@@ -144,7 +143,7 @@ def main(argv: list[str] | None = None) -> int:
         primitive, _, dim = args.bins.partition(":")
         if not dim.isdigit():
             raise SystemExit(f"error: --bins {args.bins}: give PRIMITIVE:DIM, e.g. grasp:3")
-        out["bins"] = reward_bins(args.run, primitive, int(dim))
+        out["bins"] = reward_bins(spec, state, primitive, int(dim))
         edges = [f"{lo:+.1f}..{hi:+.1f}" for lo, hi in zip(BINS[:-1], BINS[1:], strict=True)]
         print(f"\nStored rewards of {primitive}'s calls by parameter {dim} (count: mean reward):\n")
         print(f"| transitions | calls | mean value | {' | '.join(edges)} |")

@@ -27,11 +27,8 @@ def env():
 
 def lift_with(*dirs: str):
     """Lift whose library takes each primitive from the first of `dirs` that has it."""
-    spec = load_spec(ROOT / "specs/lift.yaml")
-    spec = spec.model_copy(
-        update={"library": spec.library.model_copy(update={"dirs": [str(ROOT / d) for d in dirs]})}
-    )
-    return build_env(spec)
+    folders = ",".join(str(ROOT / d) for d in dirs)
+    return build_env(load_spec(ROOT / "specs/lift.yaml", overrides=[f"library.dirs=[{folders}]"]))
 
 
 @pytest.fixture(scope="module")

@@ -762,8 +762,8 @@ def test_param_slope_probe_on_a_real_run(tmp_path: Path) -> None:
     finally:
         sys.path.pop(0)
     run = smoke_run("lift", tmp_path)
-    out = param_slope.slopes(run, n=64)
     spec, agent, state = probe_agent.load_agent(run)
+    out = param_slope.slopes(spec, agent, state, n=64)
     names = list(spec.library.names)
     grasp = names.index("grasp")
     assert [(r["primitive"], r["dim"]) for r in out["rows"] if r["primitive"] == "grasp"] == [
@@ -787,15 +787,15 @@ def test_param_slope_probe_on_a_real_run(tmp_path: Path) -> None:
             fd = (q_with(j, v + h) - q_with(j, v - h)) / (2 * h)
             assert r["slope_median"] == pytest.approx(float(fd.median()), rel=0.05, abs=1e-3)
             assert r["q_profile"][-1] == pytest.approx(float(q_with(j, torch.ones(1)).mean()))
-    windows = param_slope.reward_bins(run, "grasp", 3)
+    windows = param_slope.reward_bins(spec, state, "grasp", 3)
     actions = np.asarray(buf["action"])[:size]
     assert windows[0]["transitions"][0] == 0 and windows[-1]["transitions"][1] == size
     assert sum(c["n"] for w in windows for c in w["bins"]) == int((actions == grasp).sum())
     assert all(w["calls"] == sum(c["n"] for c in w["bins"]) for w in windows)
     with pytest.raises(SystemExit, match="library: atomic"):
-        param_slope.reward_bins(run, "wipe", 0)
+        param_slope.reward_bins(spec, state, "wipe", 0)
     with pytest.raises(SystemExit, match="DIM runs 0-"):
-        param_slope.reward_bins(run, "grasp", 99)
+        param_slope.reward_bins(spec, state, "grasp", 99)
 
 
 def test_grasp_hold_probe_on_real_lift() -> None:
