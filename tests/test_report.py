@@ -798,6 +798,83 @@ def test_param_slope_probe_on_a_real_run(tmp_path: Path) -> None:
         param_slope.reward_bins(spec, state, "grasp", 99)
 
 
+def test_release_offset_probe_on_a_real_run(tmp_path: Path, capsys) -> None:
+    """bench/release_offset.py on a real (short) Stack run: one row per kept call that is
+    not an episode's first, each distance the one between cube A and cube B as logged last
+    before the previous call's message (found here by log time, not message order), the
+    outcome table counting every training release once; a stage keeps only the calls whose
+    reward before lies in it. An unknown point and a folder without logs exit 2."""
+    import numpy as np
+
+    from maple_cli.logging.readers import iter_messages, read_calls
+
+    sys.path.insert(0, str(ROOT / "bench"))
+    try:
+        import release_offset
+    finally:
+        sys.path.pop(0)
+    run = smoke_run("stack", tmp_path, ["logging.atomic_poses=true"])
+    rows = release_offset.call_offsets(run, "cubeA", "cubeB")
+    calls = [c for c in read_calls(run) if c["call"] > 0 and not c.get("discard")]
+    assert len(rows) == len(calls) > 0
+    assert [(r["primitive"], r["after"]) for r in rows] == [
+        (c["primitive"], c["task_reward"]) for c in calls
+    ]
+    points: dict[tuple[str, str], list[tuple[int, list[float]]]] = {}
+    ends: dict[tuple, list[tuple[int, int]]] = {}
+    for _, m in iter_messages(run):
+        mode, _, kind = m.topic[1:].partition("/")
+        if kind.startswith("objects/"):
+            p = m.data["pose"]["position"]
+            points.setdefault((mode, kind[8:]), []).append((m.log_time, [p["x"], p["y"], p["z"]]))
+        elif kind == "call":
+            key = (mode, m.data["epoch"] if mode == "eval" else 0, m.data["episode"])
+            ends.setdefault(key, []).append((m.data["call"], m.log_time))
+
+    def at(mode: str, name: str, t: int) -> np.ndarray:
+        return np.array([p for s, p in points[(mode, name)] if s <= t][-1])
+
+    for r, c in zip(rows, calls, strict=True):
+        key = (c["mode"], c["epoch"] if c["mode"] == "eval" else 0, c["episode"])
+        t_prev = dict(ends[key])[c["call"] - 1]
+        d = at(c["mode"], "cubeA", t_prev) - at(c["mode"], "cubeB", t_prev)
+        assert r["offset"] == pytest.approx(float(np.linalg.norm(d[:2])))
+        assert r["height"] == pytest.approx(float(d[2]))
+    releases = [r for r in rows if r["mode"] == "train" and r["primitive"] == "release"]
+    table = release_offset.outcome_table(rows, "release", 0)
+    assert sum(int(line.split("|")[2]) for line in table[4:]) == len(releases)
+    staged = release_offset.at_stage(rows, (0.5, 9.0))
+    assert staged == [r for r in rows if 0.5 <= r["before"] < 9.0]
+    assert release_offset.main([str(run), "cubeA", "cubeB", "--after", "0"]) == 0
+    assert release_offset.main([str(run), "cubeA", "nut"]) == 2
+    assert "no point nut logged" in capsys.readouterr().err
+    assert release_offset.main([str(tmp_path / "nowhere"), "cubeA", "cubeB"]) == 2
+
+    # a hand-written log where cube A moves within calls: each call's distance is from
+    # where the previous one ended; the evaluation episode (same number) is its own
+    log = EpisodeLogger(tmp_path / "hand" / "episodes")
+    log.open_segment(20)
+    plan = [("grasp", [[0.1, 0, 0.82], [0.1, 0, 0.9]], 1.0), ("reach", [[0.06, 0, 0.9],
+            [0.03, 0.04, 0.9]], 3.0), ("release", [[0.03, 0.04, 0.87]], 5.0)]  # fmt: skip
+    t = 0.0
+    for mode in ("train", "eval"):
+        for call, (name, a_rows, reward) in enumerate(plan):
+            t += 0.1 * len(a_rows)
+            objects = {"cubeA": a_rows, "cubeB": [[0.0, 0.0, 0.825]] * len(a_rows)}
+            info = {"primitive": name, "atomic_steps": len(a_rows), "task_reward": reward,
+                    "task_success": reward == 5.0, "objects": objects}  # fmt: skip
+            log.log_call(episode=0, call=call, mode=mode, info=info, params=[], reward=0.0,
+                         sim_time=t)  # fmt: skip
+        log.log_episode(episode=0, mode=mode, summary={"epoch": 20}, sim_time=t)
+    log.close()
+    hand = release_offset.call_offsets(tmp_path / "hand", "cubeA", "cubeB")
+    got = [(r["mode"], r["primitive"], r["before"], r["offset"], r["height"], r["solved"])
+           for r in hand]  # fmt: skip
+    want = [("reach", 1.0, 0.1, 0.075, False), ("release", 3.0, 0.05, 0.075, True)]
+    assert got == [(m, *w[:2], pytest.approx(w[2]), pytest.approx(w[3]), w[4])
+                   for m in ("train", "eval") for w in want]  # fmt: skip
+
+
 def test_grasp_hold_probe_on_real_lift() -> None:
     """bench/grasp_hold.py on real Lift: a grasp at the cube's centre lifts it with every
     library, one 6 cm off does not, one at the yaw range's edge does not finish. A bad seed
