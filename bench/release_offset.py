@@ -25,7 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
+from maple_cli import run_folder as rf
 from maple_cli.logging.readers import MODES, iter_messages
+from maple_cli.runner import saved_spec
 
 BINS_MM = (0, 10, 20, 30, 50, 80, 120)
 
@@ -135,7 +137,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--stage", type=float, nargs=2, metavar=("LO", "HI"),
                     help="only calls with the task reward before them in [LO, HI)")  # fmt: skip
     ap.add_argument("--primitive", default="release", help="the call whose outcome is read")
-    ap.add_argument("--after", type=int, default=20, help="first epoch of the outcome table")
+    ap.add_argument("--after", type=int,
+                    help="first epoch of the outcome table (default: the phase's end)")  # fmt: skip
     ap.add_argument("--period", type=int, default=20, help="epochs per row of the second table")
     ap.add_argument("--out", type=Path, help="write the tables here (markdown) as well")
     args = ap.parse_args(argv)
@@ -146,6 +149,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.period < 1:
         print(f"error: --period {args.period}: give a number of epochs >= 1", file=sys.stderr)
         return 2
+    after = args.after
+    if after is None:
+        after = saved_spec(args.run / rf.SPEC_YAML).agent.high_entropy.epochs
     try:
         rows = at_stage(call_offsets(args.run, args.a, args.b), args.stage)
     except LookupError as e:
@@ -157,7 +163,7 @@ def main(argv: list[str] | None = None) -> int:
     text = [
         f"### {args.run}: {args.a} to {args.b}{stage}",
         "",
-        *outcome_table(rows, args.primitive, args.after),
+        *outcome_table(rows, args.primitive, after),
         "",
         *where_table(rows, args.primitive, args.period),
     ]
