@@ -15,6 +15,7 @@ test) and the median height: how close the points must be for the call to pay; t
 period of epochs and mode, where the calls at the stage were made (distance quartiles) and
 the primitive's share of them: where the policy holds, and whether it lets go there
 (issue #14's Stack cell: the greedy hover sits off cube B, where a release drops the cube).
+With `--aim reach`, a third: where that primitive's position parameter aimed from B.
 """
 
 from __future__ import annotations
@@ -34,8 +35,9 @@ BINS_MM = (0, 10, 20, 30, 50, 80, 120)
 
 def call_offsets(run: Path, a: str, b: str) -> list[dict]:
     """One row per kept call that is not an episode's first: mode, epoch, primitive, the
-    task reward before and after it, solved after it, and the points' horizontal distance
-    (m) and A's height above B at its start."""
+    task reward before and after it, solved after it, the points' horizontal distance (m)
+    and A's height above B at its start, and `aim`: where the call's position parameter
+    (`params_world["pos"]`, if it has one) lay from B then (m, xyz; else None)."""
     topics = {f"/{m}/{t}" for m in MODES for t in ("call", f"objects/{a}", f"objects/{b}")}
     last: dict[tuple, dict] = {}  # (mode, episode) -> the previous call's end
     seen: dict[str, dict[str, list[float]]] = {m: {} for m in MODES}  # since the last call
@@ -57,6 +59,7 @@ def call_offsets(run: Path, a: str, b: str) -> list[dict]:
         if prev is None or c.get("discard") or not {a, b} <= prev["points"].keys():
             continue
         pa, pb = np.array(prev["points"][a]), np.array(prev["points"][b])
+        pos = (c.get("params_world") or {}).get("pos")
         rows.append(
             {
                 "mode": mode,
@@ -67,6 +70,7 @@ def call_offsets(run: Path, a: str, b: str) -> list[dict]:
                 "solved": bool(c["task_success"]),
                 "offset": float(np.linalg.norm((pa - pb)[:2])),
                 "height": float(pa[2] - pb[2]),
+                "aim": None if pos is None else (np.asarray(pos, float) - pb).tolist(),
             }
         )
     missing = sorted({a, b} - names)
@@ -129,6 +133,32 @@ def where_table(rows: list[dict], primitive: str, period: int) -> list[str]:
     return out
 
 
+def aim_table(rows: list[dict], primitive: str, period: int) -> list[str]:
+    """Per period and mode: where the primitive's calls aimed, from point B (mean and std
+    of x and y, mean z): a bias the affordance's box and a flat reward leave standing."""
+    out = [
+        f"Where {primitive} aimed from B (mm), by period and mode: mean (std) of x, y; mean z:",
+        "",
+        "| epochs | mode | calls | x | y | z |",
+        "|---|---|---|---|---|---|",
+    ]
+    groups: dict[tuple[int, str], list[list[float]]] = {}
+    for r in rows:
+        if r["primitive"] == primitive and r["aim"] is not None:
+            groups.setdefault((r["epoch"] // period, r["mode"]), []).append(r["aim"])
+    for (p, mode), aims in sorted(groups.items()):
+        v = 1000 * np.array(aims)
+        m, sd = v.mean(0), v.std(0)
+        span = f"{p * period}-{(p + 1) * period - 1}"
+        out.append(
+            f"| {span} | {mode} | {len(v)} | {m[0]:+.0f} ({sd[0]:.0f}) | {m[1]:+.0f} ({sd[1]:.0f}) "
+            f"| {m[2]:+.0f} |"
+        )
+    if len(out) == 4:
+        out.append(f"| (no {primitive} calls with a position) | | 0 | | | |")
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("run", type=Path)
@@ -139,6 +169,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--primitive", default="release", help="the call whose outcome is read")
     ap.add_argument("--after", type=int,
                     help="first epoch of the outcome table (default: the phase's end)")  # fmt: skip
+    ap.add_argument("--aim", metavar="PRIMITIVE",
+                    help="also where this primitive aimed from B (Stack: reach)")  # fmt: skip
     ap.add_argument("--period", type=int, default=20, help="epochs per row of the second table")
     ap.add_argument("--out", type=Path, help="write the tables here (markdown) as well")
     args = ap.parse_args(argv)
@@ -167,6 +199,8 @@ def main(argv: list[str] | None = None) -> int:
         "",
         *where_table(rows, args.primitive, args.period),
     ]
+    if args.aim:
+        text += ["", *aim_table(rows, args.aim, args.period)]
     print("\n".join(text))
     if args.out:
         args.out.write_text("\n".join(text) + "\n")

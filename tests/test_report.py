@@ -863,6 +863,8 @@ def test_release_offset_probe_on_a_real_run(tmp_path: Path, capsys) -> None:
             objects = {"cubeA": a_rows, "cubeB": [[0.0, 0.0, 0.825]] * len(a_rows)}
             info = {"primitive": name, "atomic_steps": len(a_rows), "task_reward": reward,
                     "task_success": reward == 5.0, "objects": objects}  # fmt: skip
+            if name == "reach":
+                info["params_world"] = {"pos": [0.03, 0.05, 0.875]}
             log.log_call(episode=0, call=call, mode=mode, info=info, params=[], reward=0.0,
                          sim_time=t)  # fmt: skip
         log.log_episode(episode=0, mode=mode, summary={"epoch": 20}, sim_time=t)
@@ -873,6 +875,10 @@ def test_release_offset_probe_on_a_real_run(tmp_path: Path, capsys) -> None:
     want = [("reach", 1.0, 0.1, 0.075, False), ("release", 3.0, 0.05, 0.075, True)]
     assert got == [(m, *w[:2], pytest.approx(w[2]), pytest.approx(w[3]), w[4])
                    for m in ("train", "eval") for w in want]  # fmt: skip
+    assert [r["aim"] for r in hand] == [pytest.approx([0.03, 0.05, 0.05]), None] * 2
+    aim = release_offset.aim_table(hand, "reach", 20)
+    assert aim[4:] == ["| 20-39 | eval | 1 | +30 (0) | +50 (0) | +50 |",
+                       "| 20-39 | train | 1 | +30 (0) | +50 (0) | +50 |"]  # fmt: skip
 
 
 def test_grasp_hold_probe_on_real_lift() -> None:
