@@ -4,7 +4,9 @@
 
 Over the newest `--n` replay states of a run's last checkpoint, per primitive and used
 parameter: the median greedy value tanh(mean), the share of states where it sits at the box's
-edge (|tanh mean| > 0.9), the critic's slope dQ/dx there (min of the twin critics, median over
+edge (|tanh mean| > 0.9), the median std of the head's Gaussian (before the tanh: how far
+the training policy explores around the greedy value, in the box's half-widths near its
+middle), the critic's slope dQ/dx there (min of the twin critics, median over
 the states) and the share of states where that slope has the median's sign, and Q over the
 parameter's range with the other parameters at their greedy values. The policy loss moves a
 head's mean along the slope; where the task's reward does not depend on a parameter (a yaw
@@ -43,17 +45,18 @@ WINDOWS = 6
 
 def slopes(spec, agent, state: dict, n: int) -> dict:
     """One row per primitive and used parameter over the newest `n` transitions of a loaded
-    checkpoint (`load_agent`): the greedy value, its share at the edge, the critic's slope
-    there and Q over the GRID."""
+    checkpoint (`load_agent`): the greedy value, its share at the edge, the policy's own
+    spread there (the Gaussian's std before the tanh), the critic's slope and Q over the
+    GRID."""
     env = build_env(spec)
     names, dims = list(env.names), list(env.param_dims)
     env.close()
     idx, obs = newest(state, n)
     with torch.no_grad():
-        mean, _ = agent._mean_log_std(agent.heads(obs))  # [heads, B, d]
-    greedy = torch.tanh(mean)
+        mean, log_std = agent._mean_log_std(agent.heads(obs))  # [heads, B, d]
+    greedy, std = torch.tanh(mean), log_std.exp()
     if greedy.shape[0] == 1:  # one shared head (flat): the same x for every primitive
-        greedy = greedy.expand(agent.k, -1, -1)
+        greedy, std = greedy.expand(agent.k, -1, -1), std.expand(agent.k, -1, -1)
     x = greedy.clone().requires_grad_(True)
     q = agent.critic.all_primitives(obs, x, frozen=True).min(0).values  # [k, B]
     (grad,) = torch.autograd.grad(q.sum(), x)
@@ -75,6 +78,7 @@ def slopes(spec, agent, state: dict, n: int) -> dict:
                 "dim": j,
                 "greedy_median": float(np.median(v)),
                 "at_edge": float(np.mean(np.abs(v) > EDGE)),
+                "std_median": float(std[a, :, j].median()),
                 "slope_median": med,
                 "slope_agree": float(np.mean(np.sign(g) == np.sign(med))),
                 "q_profile": profile,
@@ -130,13 +134,14 @@ def main(argv: list[str] | None = None) -> int:
     out = {"run": str(args.run), **slopes(spec, agent, state, args.n)}
     print(f"{out['run']}: epoch {out['epoch']}, {out['transitions']} newest transitions\n")
     grid = " | ".join(f"Q at {g:+.1f}" for g in GRID)
-    print(f"| primitive | dim | greedy (median) | at edge | dQ/dx (median) | same sign | {grid} |")
-    print("|---|---|---|---|---|---|" + "---|" * len(GRID))
+    print(f"| primitive | dim | greedy (median) | at edge | std | dQ/dx (median) | same sign "
+          f"| {grid} |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|" + "---|" * len(GRID))
     for r in out["rows"]:
         prof = " | ".join(f"{q:.2f}" for q in r["q_profile"])
         print(
             f"| {r['primitive']} | {r['dim']} | {r['greedy_median']:+.2f} | "
-            f"{100 * r['at_edge']:.0f}% | {r['slope_median']:+.3f} | "
+            f"{100 * r['at_edge']:.0f}% | {r['std_median']:.3f} | {r['slope_median']:+.3f} | "
             f"{100 * r['slope_agree']:.0f}% | {prof} |"
         )
     if args.bins:

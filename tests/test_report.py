@@ -749,7 +749,8 @@ def test_stack_grasp_probe_on_a_real_run(tmp_path: Path) -> None:
 def test_param_slope_probe_on_a_real_run(tmp_path: Path) -> None:
     """bench/param_slope.py on a real (short) Lift run: a row per used parameter of every
     primitive, each slope the median of the per-state slopes a central finite difference of
-    the critic gives, each Q profile the mean Q with that parameter set; the reward bins
+    the critic gives, each Q profile the mean Q with that parameter set, each std the head's
+    median Gaussian std; the reward bins
     count every stored call of the primitive once, oldest window first. An unknown primitive
     is refused naming the library, a parameter index past the padded width naming its range."""
     import numpy as np
@@ -774,7 +775,8 @@ def test_param_slope_probe_on_a_real_run(tmp_path: Path) -> None:
     size = int(buf["size"])
     _, obs = probe_agent.newest(state, 64)
     with torch.no_grad():
-        greedy = torch.tanh(agent._mean_log_std(agent.heads(obs))[0])
+        mean, log_std = agent._mean_log_std(agent.heads(obs))
+        greedy = torch.tanh(mean)
 
         def q_with(j: int, value: torch.Tensor) -> torch.Tensor:
             x = greedy.clone()
@@ -787,6 +789,7 @@ def test_param_slope_probe_on_a_real_run(tmp_path: Path) -> None:
             fd = (q_with(j, v + h) - q_with(j, v - h)) / (2 * h)
             assert r["slope_median"] == pytest.approx(float(fd.median()), rel=0.05, abs=1e-3)
             assert r["q_profile"][-1] == pytest.approx(float(q_with(j, torch.ones(1)).mean()))
+            assert r["std_median"] == pytest.approx(float(log_std[grasp, :, j].exp().median()))
     windows = param_slope.reward_bins(spec, state, "grasp", 3)
     actions = np.asarray(buf["action"])[:size]
     assert windows[0]["transitions"][0] == 0 and windows[-1]["transitions"][1] == size
