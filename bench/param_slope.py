@@ -11,7 +11,8 @@ the states) and the share of states where that slope has the median's sign, and 
 parameter's range with the other parameters at their greedy values. The policy loss moves a
 head's mean along the slope; where the task's reward does not depend on a parameter (a yaw
 that every face of a cube accepts), a slope of one sign across states is what pushes the head
-to an edge. Padded dimensions are left out: the environment ignores them.
+to an edge. Padded dimensions are left out of the rows (the environment ignores them); one
+line gives their median std per primitive: how much of the parameter entropy they hold.
 
 `--bins PRIMITIVE:DIM` adds the data behind the slope: the stored rewards of that primitive's
 calls by the parameter's value (five bins over [-1, 1]), in successive windows of the buffer
@@ -60,7 +61,7 @@ def slopes(spec, agent, state: dict, n: int) -> dict:
     x = greedy.clone().requires_grad_(True)
     q = agent.critic.all_primitives(obs, x, frozen=True).min(0).values  # [k, B]
     (grad,) = torch.autograd.grad(q.sum(), x)
-    rows = []
+    rows, pads = [], []
     for a, (name, dim) in enumerate(zip(names, dims, strict=True)):
         for j in range(dim):
             g = grad[a, :, j].numpy()
@@ -83,10 +84,14 @@ def slopes(spec, agent, state: dict, n: int) -> dict:
                 "slope_agree": float(np.mean(np.sign(g) == np.sign(med))),
                 "q_profile": profile,
             })  # fmt: skip
+        if dim < std.shape[-1]:  # the padded dimensions' spread, for the entropy they hold
+            pads.append({"primitive": name, "dims": std.shape[-1] - dim,
+                         "std_median": float(std[a, :, dim:].median())})  # fmt: skip
     return {
         "epoch": state.get("counters", {}).get("epoch"),
         "transitions": len(idx),
         "rows": rows,
+        "padded": pads,
     }
 
 
@@ -144,6 +149,8 @@ def main(argv: list[str] | None = None) -> int:
             f"{100 * r['at_edge']:.0f}% | {r['std_median']:.3f} | {r['slope_median']:+.3f} | "
             f"{100 * r['slope_agree']:.0f}% | {prof} |"
         )
+    pads = ", ".join(f"{r['primitive']} {r['std_median']:.3f} ({r['dims']})" for r in out["padded"])
+    print(f"\nPadded dimensions, median std (how many): {pads or 'none'}")
     if args.bins:
         primitive, _, dim = args.bins.partition(":")
         if not dim.isdigit():

@@ -790,6 +790,10 @@ def test_param_slope_probe_on_a_real_run(tmp_path: Path) -> None:
             assert r["slope_median"] == pytest.approx(float(fd.median()), rel=0.05, abs=1e-3)
             assert r["q_profile"][-1] == pytest.approx(float(q_with(j, torch.ones(1)).mean()))
             assert r["std_median"] == pytest.approx(float(log_std[grasp, :, j].exp().median()))
+    pad = {r["primitive"]: r for r in out["padded"]}
+    assert agent.d == 7 and "push" not in pad  # push uses all 7
+    assert pad["grasp"]["dims"] == agent.d - 4
+    assert pad["grasp"]["std_median"] == pytest.approx(float(log_std[grasp, :, 4:].exp().median()))
     windows = param_slope.reward_bins(spec, state, "grasp", 3)
     actions = np.asarray(buf["action"])[:size]
     assert windows[0]["transitions"][0] == 0 and windows[-1]["transitions"][1] == size
