@@ -5,9 +5,10 @@
 
 From the run's logged object points (`logging.atomic_poses`, on by default): for every
 kept call (training and evaluation) the horizontal distance between points A and B
-(`maple_points()` names: Stack cubeA cubeB, NutAssemblyRound nut peg) and A's height
-above B where the call began, that is at the end of the episode's previous call; an
-episode's first call starts from the reset, which is not logged, and is left out. With
+(`maple_points()` names: Stack cubeA cubeB, NutAssemblyRound round_nut round_peg,
+PickPlaceCan can can_target) and A's height above B where the call began, that is at the
+end of the episode's previous call; an episode's first call starts from the reset, which
+is not logged, and is left out. With
 `--stage LO HI` only the calls made with the task reward before the call in [LO, HI)
 (Stack: 2.5 4.9, cube A lifted, not stacked). Two tables: the primitive's calls (release)
 by that distance, with the share after which the task was solved (the task's own success
