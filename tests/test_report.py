@@ -749,10 +749,10 @@ def test_stack_grasp_probe_on_a_real_run(tmp_path: Path) -> None:
 def test_param_slope_probe_on_a_real_run(tmp_path: Path) -> None:
     """bench/param_slope.py on a real (short) Lift run: a row per used parameter of every
     primitive, each slope the median of the per-state slopes a central finite difference of
-    the critic gives, each Q profile the mean Q with that parameter set, each std the head's
-    median Gaussian std; the reward bins
-    count every stored call of the primitive once, oldest window first. An unknown primitive
-    is refused naming the library, a parameter index past the padded width naming its range."""
+    the critic gives, each Q profile the mean Q with that parameter set, each std (used and
+    padded dimensions) the head's median Gaussian std; the reward bins count every stored
+    call of the primitive once, oldest window first. An unknown primitive is refused naming
+    the library, a parameter index past the padded width naming its range."""
     import numpy as np
     import torch
 
@@ -810,7 +810,10 @@ def test_release_offset_probe_on_a_real_run(tmp_path: Path, capsys) -> None:
     not an episode's first, each distance the one between cube A and cube B as logged last
     before the previous call's message (found here by log time, not message order), the
     outcome table counting every training release once; a stage keeps only the calls whose
-    reward before lies in it. An unknown point and a folder without logs exit 2."""
+    reward before lies in it. On a hand-written log where cube A moves within calls, each
+    distance is from where the previous call ended, an evaluation episode is kept apart from
+    the training episode of the same number, and the aim is the position parameter less B.
+    An unknown point and a folder without logs exit 2."""
     import numpy as np
 
     from maple_cli.logging.readers import iter_messages, read_calls
