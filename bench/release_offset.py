@@ -47,9 +47,9 @@ def call_offsets(run: Path, a: str, b: str) -> list[dict]:
     for _, m in iter_messages(run, topics):
         mode, _, kind = m.topic[1:].partition("/")
         if kind != "call":
-            p = m.data["pose"]["position"]
-            seen[mode][kind.rpartition("/")[2]] = [p["x"], p["y"], p["z"]]
-            names.add(kind.rpartition("/")[2])
+            p, name = m.data["pose"]["position"], kind.rpartition("/")[2]
+            seen[mode][name] = [p["x"], p["y"], p["z"]]
+            names.add(name)
             continue
         c = m.data
         key = (mode, c["epoch"], c["episode"]) if mode == "eval" else (mode, c["episode"])
@@ -114,6 +114,17 @@ def outcome_table(rows: list[dict], primitive: str, after: int) -> list[str]:
     return out
 
 
+def by_period(rows: list[dict], period: int) -> list[tuple[str, str, list[dict]]]:
+    """(epochs span, mode, rows) per period of `period` epochs and mode, oldest first."""
+    groups: dict[tuple[int, str], list[dict]] = {}
+    for r in rows:
+        groups.setdefault((r["epoch"] // period, r["mode"]), []).append(r)
+    return [
+        (f"{p * period}-{(p + 1) * period - 1}", mode, sel)
+        for (p, mode), sel in sorted(groups.items())
+    ]
+
+
 def where_table(rows: list[dict], primitive: str, period: int) -> list[str]:
     """Per period and mode: the calls' distance quartiles and the primitive's share."""
     out = [
@@ -122,13 +133,9 @@ def where_table(rows: list[dict], primitive: str, period: int) -> list[str]:
         f"| epochs | mode | calls | distance 25% / 50% / 75% | {primitive} |",
         "|---|---|---|---|---|",
     ]
-    groups: dict[tuple[int, str], list[dict]] = {}
-    for r in rows:
-        groups.setdefault((r["epoch"] // period, r["mode"]), []).append(r)
-    for (p, mode), sel in sorted(groups.items()):
+    for span, mode, sel in by_period(rows, period):
         q = 1000 * np.percentile([r["offset"] for r in sel], [25, 50, 75])
         share = np.mean([r["primitive"] == primitive for r in sel])
-        span = f"{p * period}-{(p + 1) * period - 1}"
         quart = f"{q[0]:.0f} / {q[1]:.0f} / {q[2]:.0f}"
         out.append(f"| {span} | {mode} | {len(sel)} | {quart} | {share:.0%} |")
     return out
@@ -143,14 +150,10 @@ def aim_table(rows: list[dict], primitive: str, period: int) -> list[str]:
         "| epochs | mode | calls | x | y | z |",
         "|---|---|---|---|---|---|",
     ]
-    groups: dict[tuple[int, str], list[list[float]]] = {}
-    for r in rows:
-        if r["primitive"] == primitive and r["aim"] is not None:
-            groups.setdefault((r["epoch"] // period, r["mode"]), []).append(r["aim"])
-    for (p, mode), aims in sorted(groups.items()):
-        v = 1000 * np.array(aims)
+    mine = [r for r in rows if r["primitive"] == primitive and r["aim"] is not None]
+    for span, mode, sel in by_period(mine, period):
+        v = 1000 * np.array([r["aim"] for r in sel])
         m, sd = v.mean(0), v.std(0)
-        span = f"{p * period}-{(p + 1) * period - 1}"
         out.append(
             f"| {span} | {mode} | {len(v)} | {m[0]:+.0f} ({sd[0]:.0f}) | {m[1]:+.0f} ({sd[1]:.0f}) "
             f"| {m[2]:+.0f} |"
