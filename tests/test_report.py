@@ -376,6 +376,34 @@ def test_kept_records_report_like_the_run_folders(tmp_path: Path) -> None:
     assert a.success[("Stack", "maple")].mean == pytest.approx(75.0)
 
 
+def test_eval_window_means_only_the_epochs_asked_for(tmp_path: Path, capsys) -> None:
+    """bench/eval_window.py: per run under a folder, the mean success and reward of the
+    evaluations with epoch in [LO, HI] (both ends kept, the rest left out), the window's
+    lowest and highest success and the final evaluation's; a run with no evaluation in the
+    window says 0; a path with no run, or a window given high to low, exits 2."""
+    sys.path.insert(0, str(ROOT / "bench"))
+    try:
+        import eval_window
+    finally:
+        sys.path.pop(0)
+    root = tmp_path / "runs"
+    make_run(root, "stack", "Stack", "maple", 0, success=0.5, curve=[4.0, 8.0, 12.0, 40.0])
+    make_run(root, "stack", "Stack", "maple", 1, success=None, curve=[2.0], status="stopped")
+    assert eval_window.main([str(root), "--epochs", "1", "2", "--json"]) == 0
+    a, b = json.loads(capsys.readouterr().out)
+    assert a["evaluations"] == 2 and a["final"] == 0.5
+    assert a["success_mean"] == pytest.approx((0.2 + 0.3) / 2)
+    assert a["reward_mean"] == pytest.approx(10.0)
+    assert (a["success_min"], a["success_max"]) == (pytest.approx(0.2), pytest.approx(0.3))
+    assert b == {"run": str(root / "stack" / "maple" / "seed_1"), "evaluations": 0, "final": None}
+    assert eval_window.main([str(root), "--epochs", "1", "3"]) == 0
+    table = capsys.readouterr().out
+    assert "| 3 | 50.0% | 20-100% | 20.0 | 50% |" in table and "| 0 | - | - | - | - |" in table
+    assert eval_window.main([str(tmp_path / "none"), "--epochs", "0", "3"]) == 2
+    assert "no run folder" in capsys.readouterr().out
+    assert eval_window.main([str(root), "--epochs", "3", "0"]) == 2
+
+
 def test_medoid_is_the_sketch_closest_to_the_others() -> None:
     from maple_cli.report.compositionality import medoid
 
