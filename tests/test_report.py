@@ -691,6 +691,52 @@ def test_health_names_a_seed_recorded_twice(tmp_path: Path) -> None:
     ]
 
 
+def test_reset_choice_reads_the_greedy_call_from_the_reset(tmp_path: Path) -> None:
+    """bench/reset_choice.py on a real (short) Lift run: per seed, pi_t over the primitives
+    sums to 1, the greedy pick is pi_t's argmax and the episode's first call, Q's argmax is
+    that of its row, and Q is the twin critics' min at the heads' greedy parameters (tanh of
+    the means, moved off 0 in the checkpoint) from the seed's reset state (recomputed here);
+    the summary's greedy shares sum to 1."""
+    import numpy as np
+    import torch
+
+    from maple_cli.envs.factory import build_env
+
+    sys.path.insert(0, str(ROOT / "bench"))
+    try:
+        import probe_agent
+        import reset_choice
+    finally:
+        sys.path.pop(0)
+    from maple_cli import run_folder as rf
+
+    run = smoke_run("lift", tmp_path)
+    state = rf.load_checkpoint(run)  # greedy means away from 0, where tanh(m) = m no longer
+    d = state["agent"]["meta"]["d"]
+    state["agent"]["heads"]["biases.2"][..., :d] += 1.5
+    rf.save_checkpoint(run, state)
+    names, rows = reset_choice.reset_rows(run, [500, 501])
+    assert names == ["atomic", "reach", "grasp", "push", "release"]
+    spec, agent, _ = probe_agent.load_agent(run)
+    env = build_env(spec)
+    try:
+        for r in rows:
+            assert sum(r["pi"]) == pytest.approx(1.0, abs=1e-5)
+            assert r["greedy"] == int(np.argmax(r["pi"])) and names[r["greedy"]] == r["calls"][0]
+            assert r["q_argmax"] == int(np.argmax(r["q"]))
+            o = torch.as_tensor(env.reset(r["seed"]), dtype=torch.float32)[None]
+            with torch.no_grad():
+                x = torch.tanh(agent._mean_log_std(agent.heads(o))[0])
+                q = agent.critic.all_primitives(o, x, frozen=True).min(0).values[:, 0]
+            assert r["q"] == pytest.approx(q.tolist(), rel=1e-5)
+    finally:
+        env.close()
+    s = reset_choice.summary(names, rows)
+    assert s["states"] == 2 and sum(s["greedy_share"].values()) == pytest.approx(1.0)
+    text = reset_choice.render(run, names, rows, first=3)
+    assert "| 500 |" in text and "| 501 |" in text and "Greedy picks:" in text
+
+
 def test_agent_peg_and_door_probes_on_real_runs(tmp_path: Path) -> None:
     """bench/probe_agent.py and bench/peg_alignment.py on a real (short) PegInsertion run:
     a row per primitive with a positive noise per parameter dimension; with --push-after 0
