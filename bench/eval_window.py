@@ -43,13 +43,15 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     lo, hi = args.epochs
     if lo > hi:
-        print(f"error: --epochs {lo} {hi}: LO is above HI; give the window low to high")
+        print(f"error: --epochs {lo} {hi}: LO is above HI; give the window low to high",
+              file=sys.stderr)  # fmt: skip
         return 2
     out = []
     for root in args.runs:
         folders = find_runs(root) if root.is_dir() else []
         if not folders:
-            print(f"error: {root}: no run folder (run.json) found; give a run folder or a record")
+            print(f"error: {root}: no run folder (run.json) found; give a run folder or a record",
+                  file=sys.stderr)  # fmt: skip
             return 2
         for folder in folders:
             run = load_run(folder, root)

@@ -111,6 +111,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, help="write the table here (markdown) as well")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
+    if not (args.run / rf.CHECKPOINT).is_file():
+        print(f"error: {args.run}: no {rf.CHECKPOINT}; give a run folder with its checkpoint",
+              file=sys.stderr)  # fmt: skip
+        return 2
     names, rows = reset_rows(args.run, args.seeds)
     text = render(args.run, names, rows, args.first)
     print(text)

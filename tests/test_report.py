@@ -400,7 +400,7 @@ def test_eval_window_means_only_the_epochs_asked_for(tmp_path: Path, capsys) -> 
     table = capsys.readouterr().out
     assert "| 3 | 50.0% | 20-100% | 20.0 | 50% |" in table and "| 0 | - | - | - | - |" in table
     assert eval_window.main([str(tmp_path / "none"), "--epochs", "0", "3"]) == 2
-    assert "no run folder" in capsys.readouterr().out
+    assert "no run folder" in capsys.readouterr().err
     assert eval_window.main([str(root), "--epochs", "3", "0"]) == 2
 
 
@@ -696,7 +696,7 @@ def test_reset_choice_reads_the_greedy_call_from_the_reset(tmp_path: Path) -> No
     sums to 1, the greedy pick is pi_t's argmax and the episode's first call, Q's argmax is
     that of its row, and Q is the twin critics' min at the heads' greedy parameters (tanh of
     the means, moved off 0 in the checkpoint) from the seed's reset state (recomputed here);
-    the summary's greedy shares sum to 1."""
+    the summary's greedy shares sum to 1. A folder without a checkpoint exits 2."""
     import numpy as np
     import torch
 
@@ -735,6 +735,7 @@ def test_reset_choice_reads_the_greedy_call_from_the_reset(tmp_path: Path) -> No
     assert s["states"] == 2 and sum(s["greedy_share"].values()) == pytest.approx(1.0)
     text = reset_choice.render(run, names, rows, first=3)
     assert "| 500 |" in text and "| 501 |" in text and "Greedy picks:" in text
+    assert reset_choice.main([str(tmp_path / "none")]) == 2
 
 
 def test_agent_peg_and_door_probes_on_real_runs(tmp_path: Path) -> None:
