@@ -63,10 +63,11 @@ budgets:
       0.95 per call for the baselines whose calls are primitives (about 0.995 per atomic
       step); atomic and dac keep the paper's 0.99, their call being one atomic step. 200k
       atomic steps; measured with two runs side by side: MAPLE 96-124 min per run (the
-      table's cells), Atomic 49-59. Learns Lift and Door (100%; Door table seed 0: 100%) and PickPlaceCan (95/80/70% on seeds 1/0/101); PegInsertion 30/0/85%
+      table's cells), Atomic 49-59. Learns Lift and Door (100%; Lift table seeds 0-1, Door table seed 0) and PickPlaceCan (95/80/70% on seeds 1/0/101); PegInsertion 30/0/85%
       (seeds 0/1/2: found at 127k, never, 88k steps; search seed 100: never, also at 1 update per 3 steps or with a 40-epoch phase, rounds 31-32); not yet Stack, NutAssemblyRound, Cleanup or Wipe
       (docs/cpu_budget.md, round 28 and "Where this stands"). Atomic under it (seed 0):
-      Lift 100% (seeds 1-2: 100, 85%), Door 0% (seed 1: 0%), PegInsertion 0%.
+      Lift 100% (seeds 1-2: 100, 85%), Door 0% (seed 1: 0%), PickPlaceCan 0%, Stack 0% (seed 1:
+      0%), PegInsertion 0% (seeds 1-2: 0, 0%).
     # Why backup_entropy false: holding the task entropy near its maximum in the phase takes
     # alpha_task ~17, the bonus then inflates Q to ~1000 per call, and washing that out
     # after the phase takes ~140k updates at gamma 0.99 and tau 5e-3: the task policy
