@@ -57,6 +57,12 @@ def newest(state: dict, n: int) -> tuple[np.ndarray, torch.Tensor]:
     return idx, torch.as_tensor(np.asarray(buf["obs"])[idx], dtype=torch.float32)
 
 
+def greedy_q(agent, obs: torch.Tensor, mean: torch.Tensor) -> torch.Tensor:
+    """Q(s, k, tanh mean_k) per primitive, [k, B]: the min of the twin critics at each head's
+    greedy parameters (`mean` from the heads' pre-tanh means, [heads, B, d])."""
+    return agent.critic.all_primitives(obs, torch.tanh(mean), frozen=True).min(0).values
+
+
 def greedy_episodes(
     folder: Path,
     env_name: str,
@@ -124,7 +130,7 @@ def probe(folder: Path, n: int, samples: int = 8) -> dict:
             hs.append(-lp)
         q = torch.stack(qs).mean(0)  # [k, B]
         h = torch.stack(hs).mean(0)
-        q_det = agent.critic.all_primitives(obs, torch.tanh(mean), frozen=True).min(0).values
+        q_det = greedy_q(agent, obs, mean)
     rows = []
     for a in range(k):
         mine = actions == a

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from probe_agent import greedy_episodes
+from probe_agent import greedy_episodes, greedy_q
 
 from maple_cli import run_folder as rf
 from maple_cli.runner import saved_spec
@@ -41,7 +41,7 @@ def reset_rows(folder: Path, seeds: list[int]) -> tuple[list[str], list[dict]]:
         with torch.no_grad():
             pi = agent._task_logp(o, torch.zeros(1, dtype=torch.int64)).exp()[0]
             mean, _ = agent._mean_log_std(agent.heads(o))
-            q = agent.critic.all_primitives(o, torch.tanh(mean), frozen=True).min(0).values[:, 0]
+            q = greedy_q(agent, o, mean)[:, 0]
         return {"pi": pi.tolist(), "q": q.tolist(), "greedy": int(a)}
 
     episodes = greedy_episodes(folder, spec.task.env, seeds, row)

@@ -700,6 +700,7 @@ def test_reset_choice_reads_the_greedy_call_from_the_reset(tmp_path: Path) -> No
     import numpy as np
     import torch
 
+    from maple_cli import run_folder as rf
     from maple_cli.envs.factory import build_env
 
     sys.path.insert(0, str(ROOT / "bench"))
@@ -708,8 +709,6 @@ def test_reset_choice_reads_the_greedy_call_from_the_reset(tmp_path: Path) -> No
         import reset_choice
     finally:
         sys.path.pop(0)
-    from maple_cli import run_folder as rf
-
     run = smoke_run("lift", tmp_path)
     state = rf.load_checkpoint(run)  # greedy means away from 0, where tanh(m) = m no longer
     d = state["agent"]["meta"]["d"]
