@@ -13,6 +13,16 @@ greedy pick and Q's own argmax, then the episode's first `--first` calls and whe
 solved the task. The summary: the greedy picks' shares, how often the greedy pick is Q's
 argmax, the median gap between Q's best and second-best primitive against the spread of
 Q's best across the reset states, and the median largest pi_t.
+
+Why the gap is small there: if a call leaves the state s as it is, its value is
+r + gamma V(s), with V(s) = sum_k pi_t(k | s) Q(s, k) (the critic's target, no entropy
+term), so it trails Q's best by (1 - gamma) Q_best + gamma (Q_best - V) - r: the
+discount's share of the value plus the task policy's spread under its best. Both terms are
+given at the reset states (V at the heads' greedy parameters), with the share of unsolved
+episodes that get stuck (a call after which no observation entry moved more than 1e-3, so
+the next call repeats it; a release from the reset settles the arm over 2-3 calls first)
+and the call where they do. Whether the critic holds the identity there:
+bench/bellman_residual.py.
 """
 
 from __future__ import annotations
@@ -29,11 +39,15 @@ from probe_agent import greedy_episodes, greedy_q
 from maple_cli import run_folder as rf
 from maple_cli.runner import saved_spec
 
+STUCK_TOL = 1e-3  # largest change of any observation entry for a call to count as a no-op
 
-def reset_rows(folder: Path, seeds: list[int]) -> tuple[list[str], list[dict]]:
-    """(primitive names, one row per seed): pi_t and Q at the reset state, the greedy pick,
-    Q's argmax, the episode's calls and whether it solved the task."""
+
+def reset_rows(folder: Path, seeds: list[int]) -> tuple[list[str], float, list[dict]]:
+    """(primitive names, gamma, one row per seed): pi_t and Q at the reset state, the
+    greedy pick, Q's argmax and V; the episode's calls, whether it solved the task, and
+    where it got stuck (call index, or None)."""
     spec = saved_spec(folder / rf.SPEC_YAML)
+    gamma = spec.agent.gamma
 
     def row(env, agent, obs, a, x) -> dict:
         # every call's state is probed (one forward pass); the rows keep the first call's
@@ -42,29 +56,36 @@ def reset_rows(folder: Path, seeds: list[int]) -> tuple[list[str], list[dict]]:
             pi = agent._task_logp(o, torch.zeros(1, dtype=torch.int64)).exp()[0]
             mean, _ = agent._mean_log_std(agent.heads(o))
             q = greedy_q(agent, o, mean)[:, 0]
-        return {"pi": pi.tolist(), "q": q.tolist(), "greedy": int(a)}
+        return {"pi": pi.tolist(), "q": q.tolist(), "greedy": int(a), "obs": obs}
 
     episodes = greedy_episodes(folder, spec.task.env, seeds, row)
     rows = []
     for seed in seeds:
         ep = episodes[seed]
         head = ep[0]
+        moves = [np.abs(a["obs"] - b["obs"]).max() for a, b in zip(ep, ep[1:], strict=False)]
+        solved = any(r["success"] for r in ep)  # a solved episode may settle after it
+        stuck = None if solved else next((i for i, m in enumerate(moves) if m < STUCK_TOL), None)
         rows.append({
             "seed": seed,
             "pi": head["pi"],
             "q": head["q"],
             "greedy": head["greedy"],
             "q_argmax": int(np.argmax(head["q"])),
+            "v": float(np.dot(head["pi"], head["q"])),
+            "stuck_at": stuck,
             "calls": [r["primitive"] for r in ep],
-            "solved": any(r["success"] for r in ep),
+            "solved": solved,
         })  # fmt: skip
-    return list(spec.library.names), rows
+    return list(spec.library.names), gamma, rows
 
 
-def summary(names: list[str], rows: list[dict]) -> dict:
-    """The shares and spreads the module docstring lists."""
+def summary(names: list[str], gamma: float, rows: list[dict]) -> dict:
+    """The shares, spreads and terms the module docstring lists."""
     q = np.array([r["q"] for r in rows])
     top2 = np.sort(q, axis=1)[:, -2:]
+    v = np.array([r["v"] for r in rows])
+    stuck = [r["stuck_at"] for r in rows if r["stuck_at"] is not None]
     picks = Counter(names[r["greedy"]] for r in rows)
     return {
         "states": len(rows),
@@ -73,23 +94,32 @@ def summary(names: list[str], rows: list[dict]) -> dict:
         "q_gap_median": float(np.median(top2[:, 1] - top2[:, 0])),
         "q_best_iqr": [float(v) for v in np.percentile(q.max(1), [25, 50, 75])],
         "pi_max_median": float(np.median([max(r["pi"]) for r in rows])),
+        "gamma": gamma,
+        "discount_term_median": float(np.median((1 - gamma) * q.max(1))),
+        "spread_term_median": float(np.median(q.max(1) - v)),
+        "stuck_share": len(stuck) / len(rows),
+        "stuck_at_median": float(np.median(stuck)) if stuck else None,
         "solved": float(np.mean([r["solved"] for r in rows])),
     }
 
 
-def render(folder: Path, names: list[str], rows: list[dict], first: int) -> str:
-    s = summary(names, rows)
+def render(folder: Path, names: list[str], gamma: float, rows: list[dict], first: int) -> str:
+    s = summary(names, gamma, rows)
     out = [f"### {folder}: greedy choice at {s['states']} reset states\n"]
     pis, qs = (" | ".join(f"{what} {n}" for n in names) for what in ("pi", "Q"))
-    out.append(f"| seed | {pis} | {qs} | greedy | Q argmax | first {first} calls | solved |")
-    out.append("|---" * (2 * len(names) + 5) + "|")
+    out.append(
+        f"| seed | {pis} | {qs} | greedy | Q argmax | first {first} calls | solved "
+        "| stuck at call |"
+    )
+    out.append("|---" * (2 * len(names) + 6) + "|")
     for r in rows:
         calls = ", ".join(r["calls"][:first])
         out.append(
             f"| {r['seed']} | " + " | ".join(f"{p:.2f}" for p in r["pi"]) + " | "
             + " | ".join(f"{v:.1f}" for v in r["q"])
             + f" | {names[r['greedy']]} | {names[r['q_argmax']]} | {calls} | "
-            + ("yes" if r["solved"] else "no") + " |"
+            + ("yes" if r["solved"] else "no") + " | "
+            + ("" if r["stuck_at"] is None else str(r["stuck_at"])) + " |"
         )  # fmt: skip
     shares = ", ".join(f"{n} {100 * v:.0f}%" for n, v in s["greedy_share"].items())
     lo, mid, hi = s["q_best_iqr"]
@@ -98,8 +128,15 @@ def render(folder: Path, names: list[str], rows: list[dict], first: int) -> str:
         f"{100 * s['greedy_is_q_argmax']:.0f}% of the states; Q's best two primitives differ "
         f"by a median {s['q_gap_median']:.1f}, while Q's best varies over the states "
         f"{lo:.1f} / {mid:.1f} / {hi:.1f} (quartiles); the median largest pi_t is "
-        f"{s['pi_max_median']:.2f}; solved {100 * s['solved']:.0f}%."
+        f"{s['pi_max_median']:.2f}; solved {100 * s['solved']:.0f}%. A call that leaves the "
+        f"state as it is trails Q's best by (1 - gamma) Q_best + gamma (Q_best - V) - r: here "
+        f"(1 - {gamma:g}) Q_best is a median {s['discount_term_median']:.1f}, Q_best - V "
+        f"{s['spread_term_median']:.1f}. {100 * s['stuck_share']:.0f}% of the episodes get "
+        "stuck unsolved (a call that leaves the state as it is)"
     )
+    if s["stuck_at_median"] is not None:
+        out[-1] += f", at call {s['stuck_at_median']:.0f} (median)"
+    out[-1] += "."
     return "\n".join(out) + "\n"
 
 
@@ -115,8 +152,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {args.run}: no {rf.CHECKPOINT}; give a run folder with its checkpoint",
               file=sys.stderr)  # fmt: skip
         return 2
-    names, rows = reset_rows(args.run, args.seeds)
-    text = render(args.run, names, rows, args.first)
+    names, gamma, rows = reset_rows(args.run, args.seeds)
+    text = render(args.run, names, gamma, rows, args.first)
     print(text)
     if args.out:
         args.out.write_text(text)

@@ -259,3 +259,47 @@ def test_temperatures_start_at_init_alpha_and_step_at_alpha_lr(alpha_lr: float |
     # the networks keep lr: the largest first Adam step of a critic weight is lr
     w_step = (agent.critic.w1.detach() - w_before).abs().max().item()
     assert w_step == pytest.approx(spec.lr, rel=1e-2)
+
+
+def test_masked_critic_is_blind_to_unused_entries_only() -> None:
+    """agent.mask_unused_params: Q(s, a, x) does not move when the entries past a's own size
+    change (both critic paths, and the target), and does when a used entry changes; off (the
+    paper), the padding moves Q. The checkpoint's shapes stay the paper's: a masked agent
+    loads an unmasked one's state and then differs only in what the critics see."""
+    dims = [3, 1, 0]
+    plain = make_agent(4, dims, _spec(), device=CPU, seed=0)
+    masked = make_agent(4, dims, _spec(mask_unused_params=True), device=CPU, seed=1)
+    masked.load_state_dict(plain.state_dict())
+    g = torch.Generator().manual_seed(0)
+    obs = torch.randn(5, 4, generator=g)
+    x = torch.rand(3, 5, 3, generator=g) * 2 - 1
+    for a, dk in enumerate(dims):
+        moved = x.clone()
+        moved[a, :, dk:] = -moved[a, :, dk:]  # the unused entries only
+        act = torch.full((5,), a)
+        for agent, blind in ((masked, True), (plain, False)):
+            for net in (agent.critic, agent.target):
+                q, q2 = net.all_primitives(obs, x)[:, a], net.all_primitives(obs, moved)[:, a]
+                one, one2 = net(obs, act, x[a]), net(obs, act, moved[a])
+                torch.testing.assert_close(q, one)
+                if dk < 3:
+                    assert torch.equal(q, q2) == blind and torch.equal(one, one2) == blind
+        if dk:
+            used = x.clone()
+            used[a, :, 0] = -used[a, :, 0]
+            assert not torch.equal(masked.critic.all_primitives(obs, x)[:, a],
+                                   masked.critic.all_primitives(obs, used)[:, a])  # fmt: skip
+    assert masked.state_dict()["critic"].keys() == plain.state_dict()["critic"].keys()
+
+
+def test_masked_params_entropy_targets_per_used_entry() -> None:
+    """With the mask the parameter-entropy target a batch reports is the paper's target x
+    d_a / d, weighted by pi_t: a library whose primitives use every entry keeps the paper's."""
+    env = ToyPAMDP()
+    full = make_agent(env.obs_dim, [2, 2], _spec(mask_unused_params=True), device=CPU, seed=0)
+    assert _updates(full, 1)[0]["target_entropy_param"] == pytest.approx(-2.0)
+    part = make_agent(env.obs_dim, [2, 0], _spec(mask_unused_params=True), device=CPU, seed=0)
+    batch = _one_batch(env)
+    out = part.losses(batch, 5, part.draw_noise(len(batch["obs"])))
+    pi = part._task_logp(batch["obs"], batch["call_index"]).exp()
+    assert out["target_entropy_param"].item() == pytest.approx(-2.0 * pi[:, 0].mean().item())

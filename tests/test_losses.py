@@ -67,13 +67,16 @@ def _log_softmax(z: np.ndarray) -> np.ndarray:
     return z - np.log(np.exp(z).sum(axis=1, keepdims=True))
 
 
-def _tanh_gauss(out: np.ndarray, eps: np.ndarray, d: int, bounds) -> tuple[np.ndarray, np.ndarray]:
+def _tanh_gauss(
+    out: np.ndarray, eps: np.ndarray, d: int, bounds, used: int | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """x and log pi(x), the log-probability over the first `used` entries (None: all d)."""
     mean, log_std = out[:, :d], np.clip(out[:, d:], *bounds)
     std = np.exp(log_std)
     u = mean + std * eps
     normal = -0.5 * ((u - mean) / std) ** 2 - np.log(std) - 0.5 * math.log(2 * math.pi)
-    logp = normal.sum(1) - np.log(1.0 - np.tanh(u) ** 2).sum(1)
-    return np.tanh(u), logp
+    per_entry = normal - np.log(1.0 - np.tanh(u) ** 2)
+    return np.tanh(u), per_entry[:, :used].sum(1)
 
 
 def numpy_losses(agent, batch: dict, noise: dict, epoch: int) -> dict[str, float]:
@@ -101,6 +104,19 @@ def numpy_losses(agent, batch: dict, noise: dict, epoch: int) -> dict[str, float
     def head(j):
         return 0 if s.method == "flat" else j
 
+    # agent.mask_unused_params: the critics see primitive j's first dims[j] entries only, its
+    # head's log-probability counts those (not a shared head's), and its entropy target is
+    # the parameter target x dims[j] / d
+    masked = s.mask_unused_params
+    dims = agent.param_dims if masked else [d] * k
+    seen = (np.arange(d) < np.array(dims)[:, None]).astype(float)  # [k, d]
+
+    def used(j):
+        return dims[j] if masked and s.method != "flat" else None
+
+    def tgt_p_of(j):
+        return tgt_p * (used(j) if used(j) is not None else d) / d
+
     # critic target: one a' ~ pi_t(.|s') by inverse CDF of next_u, x' from head a'
     # (a fixed sketch: a' is the walk's, stored in the transition, and log pi_t(a'|s') = 0)
     nlp = task_logp(next_obs, nb["next_call_index"])
@@ -113,8 +129,8 @@ def numpy_losses(agent, batch: dict, noise: dict, epoch: int) -> dict[str, float
     lp2 = np.zeros(B)
     for r in range(B):
         out = _mlp(*_net(agent.heads, head(a2[r])), next_obs[r : r + 1])
-        xr, lpr = _tanh_gauss(out, nz["next_eps"][r : r + 1], d, s.log_std_bounds)
-        x2[r], lp2[r] = xr[0], lpr[0]
+        xr, lpr = _tanh_gauss(out, nz["next_eps"][r : r + 1], d, s.log_std_bounds, used(a2[r]))
+        x2[r], lp2[r] = xr[0] * seen[a2[r]], lpr[0]
     oh2 = np.eye(k)[a2]
     q_next = np.minimum(_target(agent, 0, next_obs, oh2, x2), _target(agent, 1, next_obs, oh2, x2))
     soft_v = q_next
@@ -124,8 +140,9 @@ def numpy_losses(agent, batch: dict, noise: dict, epoch: int) -> dict[str, float
     if s.clip_target:
         y = np.minimum(y, s.reward_scale * REWARD_MAX / (1 - s.gamma))
     oh = np.eye(k)[nb["action"]]
-    q1 = _critic(agent, 0, obs, oh, nb["params"])
-    q2 = _critic(agent, 1, obs, oh, nb["params"])
+    x = nb["params"] * seen[nb["action"]]
+    q1 = _critic(agent, 0, obs, oh, x)
+    q2 = _critic(agent, 1, obs, oh, x)
 
     # policy: the exact expectation over primitives, x_j from head j (a fixed sketch: each
     # row's own primitive only, no task entropy)
@@ -135,14 +152,17 @@ def numpy_losses(agent, batch: dict, noise: dict, epoch: int) -> dict[str, float
         pi, logp = np.eye(k)[nb["action"]], np.zeros((B, k))
     policy = np.zeros(B)
     ent_p = np.zeros(B)
+    tgt_p_rows = np.zeros(B)
     for j in range(k):
         hj = head(j)
         out = _mlp(*_net(agent.heads, hj), obs)
-        xj, lpj = _tanh_gauss(out, nz["eps"][hj], d, s.log_std_bounds)
+        xj, lpj = _tanh_gauss(out, nz["eps"][hj], d, s.log_std_bounds, used(j))
+        xj = xj * seen[j]
         ohj = np.eye(k)[np.full(B, j)]
         qj = np.minimum(_critic(agent, 0, obs, ohj, xj), _critic(agent, 1, obs, ohj, xj))
         policy += pi[:, j] * (alpha_p * lpj + alpha_t * logp[:, j] - qj)
         ent_p += -pi[:, j] * lpj
+        tgt_p_rows += pi[:, j] * tgt_p_of(j)
     ent_t = -(pi * logp).sum(1).mean()
     return {
         "q1_loss": float(((q1 - y) ** 2).mean()),
@@ -153,7 +173,7 @@ def numpy_losses(agent, batch: dict, noise: dict, epoch: int) -> dict[str, float
             if k > 1 and not agent.fixed_sketch
             else 0.0
         ),
-        "alpha_param_loss": -agent.log_alpha_param.item() * (tgt_p - ent_p.mean()),
+        "alpha_param_loss": -agent.log_alpha_param.item() * (tgt_p_rows.mean() - ent_p.mean()),
     }
 
 
@@ -165,6 +185,7 @@ def _agent(
     sketch: bool = False,
     critic_layer_norm: bool = False,
     clip_target: bool = False,
+    mask_unused_params: bool = False,
 ):
     spec = AgentSpec(
         method=method, hidden_sizes=[5, 4], reward_scale=5.0, gamma=0.9, max_calls=4,
@@ -172,6 +193,7 @@ def _agent(
         backup_entropy=backup_entropy,
         sketch={"primitives": ["grasp", "reach"] if sketch else []},
         critic_layer_norm=critic_layer_norm, clip_target=clip_target,
+        mask_unused_params=mask_unused_params,
     )  # fmt: skip
     agent = make_agent(
         OBS, param_dims, spec, device=torch.device("cpu"), seed=seed, reward_max=REWARD_MAX
@@ -253,6 +275,29 @@ def test_critic_options_match_numpy(
     """agent.critic_layer_norm and agent.clip_target against the numpy formulas."""
     agent = _agent(method, param_dims, critic_layer_norm=layer_norm, clip_target=clip)
     _assert_matches_numpy(agent, _batch(agent.k, agent.d), 5)
+
+
+@pytest.mark.parametrize(
+    ("method", "param_dims"), [("maple", [1, 2, 0]), ("flat", [2, 1, 0]), ("maple", [2])]
+)
+@pytest.mark.parametrize("epoch", [0, 5])
+@pytest.mark.parametrize("sketch", [False, True])
+def test_masked_params_match_numpy(
+    method: str, param_dims: list[int], epoch: int, sketch: bool
+) -> None:
+    """agent.mask_unused_params against the numpy formulas (a primitive with no parameters
+    among them); and it changes the losses where some primitive has unused entries."""
+    agent = _agent(
+        method, param_dims, mask_unused_params=True, sketch=sketch and len(param_dims) > 1
+    )
+    batch = _batch(agent.k, agent.d)
+    got, _, noise = _assert_matches_numpy(agent, batch, epoch)
+    plain = _agent(method, param_dims, sketch=sketch and len(param_dims) > 1)  # same weights
+    other = {key: v.item() for key, v in plain.losses(batch, epoch, noise).items()}
+    if len(param_dims) > 1:
+        assert other["q1_loss"] != pytest.approx(got["q1_loss"])
+    else:  # one primitive using every entry: nothing is masked
+        assert other == pytest.approx(got)
 
 
 def test_clip_target_needs_the_reward_bound() -> None:

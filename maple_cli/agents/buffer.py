@@ -76,7 +76,10 @@ class ReplayBuffer:
         """Uniform sample with replacement; index fields int64, the rest float32."""
         if self.size == 0:
             raise RuntimeError("replay buffer: sample() called before any add()")
-        idx = rng.integers(0, self.size, size=batch_size)
+        return self.rows(rng.integers(0, self.size, size=batch_size), device)
+
+    def rows(self, idx: np.ndarray, device: torch.device | str = "cpu") -> dict[str, torch.Tensor]:
+        """The transitions at buffer indices `idx` as a batch (the form sample() gives)."""
         out = {}
         for f in _FIELDS:
             arr = getattr(self, f)[idx]

@@ -116,7 +116,9 @@ class TwinCritic(nn.Module):
     Splitting W1 = [W_s; W_a; W_x] lets `all_primitives` evaluate Q(s, a, x_a) for every
     primitive a at the cost of one s-projection per batch row: the one-hot part is a row of
     W_a, and only the x part and the deeper layers run k times. `layer_norm` normalises
-    every hidden layer's pre-activation (agent.critic_layer_norm).
+    every hidden layer's pre-activation (agent.critic_layer_norm). `param_mask` [k, d]
+    multiplies primitive a's x by its row before Q sees it (agent.mask_unused_params: zeros
+    where a primitive does not use an entry); None leaves x as it is.
     """
 
     def __init__(
@@ -127,12 +129,15 @@ class TwinCritic(nn.Module):
         hidden: list[int],
         gen: torch.Generator,
         layer_norm: bool = False,
+        param_mask: torch.Tensor | None = None,
     ) -> None:
         super().__init__()
         h = hidden[0]
         w1, b1 = torch.empty(2, obs_dim + k + d, h), torch.empty(2, 1, h)
         _init_layer(w1, b1, None, gen)
         self.obs_dim, self.k, self.d = obs_dim, k, d
+        # not persistent: the checkpoint's shape stays the paper's; the spec rebuilds it
+        self.register_buffer("param_mask", param_mask, persistent=False)
         self.w1 = nn.Parameter(w1)
         self.b1 = nn.Parameter(b1)
         self.rest = StackedMLP(2, h, hidden[1:], 1, CRITIC_LAST_INIT, gen, layer_norm)
@@ -142,6 +147,8 @@ class TwinCritic(nn.Module):
     ) -> torch.Tensor:
         """Q of the batch's own (a, x): obs [B, O], action [B] int64, params [B, d] -> [2, B]."""
         onehot = F.one_hot(action, self.k).to(obs.dtype)
+        if self.param_mask is not None:
+            params = params * self.param_mask[action]
         x = torch.cat([obs, onehot, params], dim=1).expand(2, -1, -1)
         h = self.rest.hidden(torch.baddbmm(self.b1, x, self.w1))
         return self.rest(h).squeeze(-1)
@@ -161,23 +168,31 @@ class TwinCritic(nn.Module):
         base = (hs.unsqueeze(1) + w_a.unsqueeze(2)).view(2, k * batch, -1)  # [2, k B, H]
         if n == 1:  # one x for every primitive
             params = params.expand(k, -1, -1)
+        if self.param_mask is not None:
+            params = params * self.param_mask.unsqueeze(1)
         x = params.reshape(1, k * batch, -1).expand(2, -1, -1)
         h = self.rest.hidden(torch.baddbmm(base, x, w_x))
         return self.rest(h, frozen=frozen).view(2, k, batch)
 
 
 def tanh_gaussian(
-    mean: torch.Tensor, log_std: torch.Tensor, eps: torch.Tensor
+    mean: torch.Tensor,
+    log_std: torch.Tensor,
+    eps: torch.Tensor,
+    mask: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor]:
-    """Reparameterised x = tanh(mean + std * eps) and log pi(x), summed over the last axis.
+    """Reparameterised x = tanh(mean + std * eps) and log pi(x), summed over the last axis
+    (over the entries where `mask`, broadcast to x, is 1, when given).
 
     log(1 - tanh(u)^2) is written as 2 (log 2 - u - softplus(-2u)), exact and stable where
     the reference's log(1 - tanh(u)^2 + 1e-6) saturates.
     """
     u = mean + log_std.exp() * eps
-    logp = (-0.5 * eps.square() - log_std - LOG_SQRT_2PI).sum(-1)
-    logp = logp - (2.0 * (LOG_2 - u - F.softplus(-2.0 * u))).sum(-1)
-    return torch.tanh(u), logp
+    gauss = -0.5 * eps.square() - log_std - LOG_SQRT_2PI
+    squash = 2.0 * (LOG_2 - u - F.softplus(-2.0 * u))
+    if mask is None:  # summed apart, as before the mask existed (the same floats)
+        return torch.tanh(u), gauss.sum(-1) - squash.sum(-1)
+    return torch.tanh(u), ((gauss - squash) * mask).sum(-1)
 
 
 def sample_categorical(logp: torch.Tensor, u: torch.Tensor) -> torch.Tensor:

@@ -118,9 +118,18 @@ class Agent:
         )
         n_heads = 1 if self.variant.shared_head else self.k
         self.heads = StackedMLP(n_heads, obs_dim, hidden, 2 * self.d, spec.init_w, init_gen)
+        used = torch.arange(self.d) < torch.tensor(self.param_dims).unsqueeze(1)  # [k, d]
+        mask = used.float() if spec.mask_unused_params else None
         self.critic = TwinCritic(
-            obs_dim, self.k, self.d, hidden, init_gen, layer_norm=spec.critic_layer_norm
+            obs_dim,
+            self.k,
+            self.d,
+            hidden,
+            init_gen,
+            layer_norm=spec.critic_layer_norm,
+            param_mask=mask,
         )
+
         self.target_max = math.inf
         """The critic target's ceiling (agent.clip_target; inf: no clip)."""
         if spec.clip_target:
@@ -160,6 +169,12 @@ class Agent:
             self.log_alpha_param = self.log_alpha_param.to(device).detach().requires_grad_(True)
 
     # ---------------------------------------------------------------- policy pieces
+    @property
+    def lp_mask(self) -> torch.Tensor | None:
+        """[k, d]: the entries each head's log-probability counts (None: all of them), the
+        critics' mask (agent.mask_unused_params) where every primitive has its own head."""
+        return None if self.variant.shared_head else self.critic.param_mask
+
     def _task_input(self, obs: torch.Tensor, call_index: torch.Tensor) -> torch.Tensor:
         if self.variant.task_input == "call":
             idx = call_index.clamp(0, self.spec.max_calls - 1)
@@ -216,52 +231,66 @@ class Agent:
             "eps": torch.randn(n, batch_size, self.d, generator=g, device=dev),
         }
 
+    @torch.no_grad()
+    def critic_target(
+        self, batch: dict[str, torch.Tensor], noise: dict[str, torch.Tensor]
+    ) -> torch.Tensor:
+        """The critics' regression target per row, [B]: r + gamma (1 - done) V(s'), V from
+        one a' ~ pi_t(.|s') and x' from its head (noise as draw_noise gives it), scored by the
+        target critics' min (less the entropy terms where backup_entropy)."""
+        s = self.spec
+        next_obs, reward, done = batch["next_obs"], batch["reward"], batch["done"]
+        if self.fixed_sketch:  # the walk's next primitive (any index where terminal)
+            next_a = batch["next_action"].clamp(min=0)
+            next_lp_t = torch.zeros_like(reward)
+        elif self.task is not None:
+            next_logp_t = self._task_logp(next_obs, batch["next_call_index"])
+            next_a = sample_categorical(next_logp_t, noise["next_u"])
+            next_lp_t = next_logp_t.gather(1, next_a.unsqueeze(1)).squeeze(1)
+        else:
+            next_a = torch.zeros_like(batch["action"])
+            next_lp_t = torch.zeros_like(reward)
+        head_idx = torch.zeros_like(next_a) if self.variant.shared_head else next_a
+        mean, log_std = self._mean_log_std(self.heads.forward_rows(next_obs, head_idx))
+        mask = None if self.lp_mask is None else self.lp_mask[next_a]
+        next_x, next_lp_p = tanh_gaussian(mean, log_std, noise["next_eps"], mask)
+        soft_v = self.target(next_obs, next_a, next_x).min(0).values
+        if s.backup_entropy:
+            alpha_t, alpha_p = self.log_alpha_task.exp(), self.log_alpha_param.exp()
+            soft_v = soft_v - alpha_t * next_lp_t - alpha_p * next_lp_p
+        y = s.reward_scale * reward + (1.0 - done) * s.gamma * soft_v
+        if self.target_max < math.inf:
+            y = y.clamp(max=self.target_max)
+        return y
+
     def losses(
         self, batch: dict[str, torch.Tensor], epoch: int, noise: dict[str, torch.Tensor]
     ) -> dict[str, torch.Tensor]:
         """Critic, policy and temperature losses (and diagnostics) of one batch."""
         s = self.spec
-        obs, next_obs = batch["obs"], batch["next_obs"]
-        action, params = batch["action"], batch["params"]
-        reward, done = batch["reward"], batch["done"]
+        obs, action, params = batch["obs"], batch["action"], batch["params"]
         target_t, target_p = s.entropy_targets(self.k, self.d, epoch)
         alpha_t = self.log_alpha_task.detach().exp()
         alpha_p = self.log_alpha_param.detach().exp()
         has_task = self.task is not None
 
-        with torch.no_grad():
-            if self.fixed_sketch:  # the walk's next primitive (any index where terminal)
-                next_a = batch["next_action"].clamp(min=0)
-                next_lp_t = torch.zeros_like(reward)
-            elif has_task:
-                next_logp_t = self._task_logp(next_obs, batch["next_call_index"])
-                next_a = sample_categorical(next_logp_t, noise["next_u"])
-                next_lp_t = next_logp_t.gather(1, next_a.unsqueeze(1)).squeeze(1)
-            else:
-                next_a = torch.zeros_like(action)
-                next_lp_t = torch.zeros_like(reward)
-            head_idx = torch.zeros_like(next_a) if self.variant.shared_head else next_a
-            mean, log_std = self._mean_log_std(self.heads.forward_rows(next_obs, head_idx))
-            next_x, next_lp_p = tanh_gaussian(mean, log_std, noise["next_eps"])
-            next_q = self.target(next_obs, next_a, next_x).min(0).values
-            soft_v = next_q
-            if s.backup_entropy:
-                soft_v = soft_v - alpha_t * next_lp_t - alpha_p * next_lp_p
-            y = s.reward_scale * reward + (1.0 - done) * s.gamma * soft_v
-            if self.target_max < math.inf:
-                y = y.clamp(max=self.target_max)
+        y = self.critic_target(batch, noise)
 
         q = self.critic(obs, action, params)  # [2, B]
         q_losses = (q - y).square().mean(1)
 
         mean, log_std = self._mean_log_std(self.heads(obs))  # [heads, B, d]
-        x, lp_p = tanh_gaussian(mean, log_std, noise["eps"])  # [heads, B, d], [heads, B]
+        mask = None if self.lp_mask is None else self.lp_mask.unsqueeze(1)
+        x, lp_p = tanh_gaussian(mean, log_std, noise["eps"], mask)  # [heads, B, d], [heads, B]
+        # per head: the same target per used entry where masked; else the plain float
+        target_pk = None if mask is None else target_p * self.lp_mask.sum(1, keepdim=True) / self.d
         q_new = self.critic.all_primitives(obs, x, frozen=True).min(0).values  # [k, B]
         if self.fixed_sketch:  # each row trains the head of the primitive it called
             w = F.one_hot(action, self.k).T.to(lp_p.dtype)  # [k, B]
             policy_loss = (w * (alpha_p * lp_p - q_new)).sum(0).mean()
             ent_t = torch.zeros((), device=self.device)
             ent_p = -(w * lp_p.detach()).sum(0).mean()
+            tgt_p = target_p if target_pk is None else (w * target_pk).sum(0).mean()
             alpha_t_loss = torch.zeros((), device=self.device)
         elif has_task:
             logp_t = self._task_logp(obs, batch["call_index"]).T  # [k, B]
@@ -270,13 +299,15 @@ class Agent:
             w = pi_t.detach()
             ent_t = -(w * logp_t.detach()).sum(0).mean()
             ent_p = -(w * lp_p.detach()).sum(0).mean()
+            tgt_p = target_p if target_pk is None else (w * target_pk).sum(0).mean()
             alpha_t_loss = -(self.log_alpha_task * (target_t - ent_t)).sum()
         else:
             policy_loss = (alpha_p * lp_p - q_new).mean()
             ent_t = torch.zeros((), device=self.device)
             ent_p = -lp_p.detach().mean()
+            tgt_p = target_p if target_pk is None else target_pk.mean()
             alpha_t_loss = torch.zeros((), device=self.device)
-        alpha_p_loss = -(self.log_alpha_param * (target_p - ent_p)).sum()
+        alpha_p_loss = -(self.log_alpha_param * (tgt_p - ent_p)).sum()
         return {
             "q1_loss": q_losses[0],
             "q2_loss": q_losses[1],
@@ -289,7 +320,7 @@ class Agent:
             "entropy_param": ent_p,
             "q_mean": q.detach().mean(),
             "target_entropy_task": torch.tensor(target_t),
-            "target_entropy_param": torch.tensor(target_p),
+            "target_entropy_param": torch.as_tensor(tgt_p),
         }
 
     def update(self, batch: dict[str, torch.Tensor], epoch: int) -> dict[str, float]:

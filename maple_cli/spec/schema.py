@@ -393,6 +393,15 @@ class AgentSpec(Strict):
     before its ReLU. Not in the paper (off): it bounds how far Q extrapolates to actions the
     buffer never holds, the usual cause of an off-policy critic's runaway (Ball et al.
     2023, RLPD; Nauman et al. 2024); docs/cpu_budget.md round 20."""
+    mask_unused_params: bool = False
+    """Zero the parameter entries a primitive does not use (those past its own size, padded
+    to the library's largest) before the critics see them, and leave them out of its head's
+    log-probability, whose entropy target becomes param target x d_a / d (the same per
+    used entry). Not in the paper (off: its critic sees the padding): there a head is free
+    to put its unused entries where the critic happens to rate them highest, and the task
+    policy ranks the primitives by those errors; a release (no parameters) gets 7 such
+    entries (docs/cpu_budget.md round 40). A shared head (the flat baseline) keeps its
+    log-probability whole; its critics still see only the used entries."""
     clip_target: bool = False
     """Clip the critic's target at the largest return per-call rewards can have,
     reward_scale x task.reward_scale / (1 - gamma) (a call's task reward is its last atomic
