@@ -18,16 +18,14 @@ data's. Given per primitive, for the episodes' first calls, and for the rest.
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
 
 import numpy as np
 import torch
-from probe_agent import greedy_episodes, load_agent, newest
+from probe_agent import greedy_episodes, has_checkpoint, load_agent, newest, reset_state_parser
 
-from maple_cli import run_folder as rf
 from maple_cli.agents.buffer import ReplayBuffer
 
 
@@ -122,18 +120,14 @@ def render(m: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("run", type=Path)
+    ap = reset_state_parser(__doc__)
     ap.add_argument("--newest", type=int, default=30000, help="replay transitions read")
-    ap.add_argument("--seeds", type=int, nargs="+", default=list(range(500, 520)))
     ap.add_argument("--draws", type=int, default=8, help="target draws averaged per call")
     ap.add_argument("--out", type=Path, help="write the table here (markdown) as well")
     ap.add_argument("--json", action="store_true", help="print JSON instead of the table")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
-    if not (args.run / rf.CHECKPOINT).is_file():
-        print(f"error: {args.run}: no {rf.CHECKPOINT}; give a run folder with its checkpoint",
-              file=sys.stderr)  # fmt: skip
+    if not has_checkpoint(args.run):
         return 2
     m = measure(args.run, args.newest, args.seeds, args.draws)
     text = json.dumps(m, indent=1) if args.json else render(m)

@@ -36,9 +36,12 @@ def load_agent(folder: Path):
     if state is None:
         raise SystemExit(f"error: {folder}: no checkpoint; give a run folder with checkpoints/")
     meta = state["agent"]["meta"]
+    env = build_env(spec)  # the library's own sizes (agent.mask_unused_params reads them)
+    dims = list(env.param_dims)
+    env.close()
     agent = make_agent(
         meta["obs_dim"],
-        [meta["d"]] * meta["k"],
+        dims,
         spec.agent,
         device=torch.device("cpu"),
         seed=0,
@@ -104,6 +107,28 @@ def greedy_episodes(
     finally:
         env.close()
     return out
+
+
+RESET_SEEDS = list(range(500, 520))
+"""Reset states for the greedy-episode probes: not among the evaluation seeds."""
+
+
+def reset_state_parser(doc: str) -> argparse.ArgumentParser:
+    """The shared command line of the probes that read a checkpoint from reset states:
+    RUN and --seeds (default RESET_SEEDS)."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    ap.add_argument("run", type=Path)
+    ap.add_argument("--seeds", type=int, nargs="+", default=RESET_SEEDS)
+    return ap
+
+
+def has_checkpoint(run: Path) -> bool:
+    """True if `run` holds a checkpoint; else says so on stderr (the caller exits 2)."""
+    if (run / rf.CHECKPOINT).is_file():
+        return True
+    print(f"error: {run}: no {rf.CHECKPOINT}; give a run folder with its checkpoint",
+          file=sys.stderr)  # fmt: skip
+    return False
 
 
 def probe(folder: Path, n: int, samples: int = 8) -> dict:

@@ -27,14 +27,13 @@ bench/bellman_residual.py.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from collections import Counter
 from pathlib import Path
 
 import numpy as np
 import torch
-from probe_agent import greedy_episodes, greedy_q
+from probe_agent import greedy_episodes, greedy_q, has_checkpoint, reset_state_parser
 
 from maple_cli import run_folder as rf
 from maple_cli.runner import saved_spec
@@ -141,16 +140,12 @@ def render(folder: Path, names: list[str], gamma: float, rows: list[dict], first
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("run", type=Path)
-    ap.add_argument("--seeds", type=int, nargs="+", default=list(range(500, 520)))
+    ap = reset_state_parser(__doc__)
     ap.add_argument("--first", type=int, default=6, help="calls of each episode shown")
     ap.add_argument("--out", type=Path, help="write the table here (markdown) as well")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
-    if not (args.run / rf.CHECKPOINT).is_file():
-        print(f"error: {args.run}: no {rf.CHECKPOINT}; give a run folder with its checkpoint",
-              file=sys.stderr)  # fmt: skip
+    if not has_checkpoint(args.run):
         return 2
     names, gamma, rows = reset_rows(args.run, args.seeds)
     text = render(args.run, names, gamma, rows, args.first)

@@ -696,7 +696,9 @@ def test_reset_choice_reads_the_greedy_call_from_the_reset(tmp_path: Path) -> No
     sums to 1, the greedy pick is pi_t's argmax and the episode's first call, Q's argmax is
     that of its row, and Q is the twin critics' min at the heads' greedy parameters (tanh of
     the means, moved off 0 in the checkpoint) from the seed's reset state (recomputed here);
-    the summary's greedy shares sum to 1. A folder without a checkpoint exits 2."""
+    the summary's greedy shares sum to 1, its no-op terms are (1 - gamma) Q_best and Q_best
+    - sum_k pi_k Q_k, and a solved episode is never stuck. A folder without a checkpoint
+    exits 2."""
     import numpy as np
     import torch
 
@@ -714,7 +716,8 @@ def test_reset_choice_reads_the_greedy_call_from_the_reset(tmp_path: Path) -> No
     d = state["agent"]["meta"]["d"]
     state["agent"]["heads"]["biases.2"][..., :d] += 1.5
     rf.save_checkpoint(run, state)
-    names, rows = reset_choice.reset_rows(run, [500, 501])
+    names, gamma, rows = reset_choice.reset_rows(run, [500, 501])
+    assert gamma == probe_agent.load_agent(run)[0].agent.gamma
     assert names == ["atomic", "reach", "grasp", "push", "release"]
     spec, agent, _ = probe_agent.load_agent(run)
     env = build_env(spec)
@@ -728,13 +731,71 @@ def test_reset_choice_reads_the_greedy_call_from_the_reset(tmp_path: Path) -> No
                 x = torch.tanh(agent._mean_log_std(agent.heads(o))[0])
                 q = agent.critic.all_primitives(o, x, frozen=True).min(0).values[:, 0]
             assert r["q"] == pytest.approx(q.tolist(), rel=1e-5)
+            assert r["v"] == pytest.approx(float(np.dot(r["pi"], r["q"])), rel=1e-6)
+            assert r["stuck_at"] is None or not r["solved"]
     finally:
         env.close()
-    s = reset_choice.summary(names, rows)
+    s = reset_choice.summary(names, gamma, rows)
     assert s["states"] == 2 and sum(s["greedy_share"].values()) == pytest.approx(1.0)
-    text = reset_choice.render(run, names, rows, first=3)
+    best = np.array([max(r["q"]) for r in rows])
+    v = np.array([np.dot(r["pi"], r["q"]) for r in rows])
+    assert s["discount_term_median"] == pytest.approx(float(np.median((1 - gamma) * best)))
+    assert s["spread_term_median"] == pytest.approx(float(np.median(best - v)))
+    text = reset_choice.render(run, names, gamma, rows, first=3)
     assert "| 500 |" in text and "| 501 |" in text and "Greedy picks:" in text
     assert reset_choice.main([str(tmp_path / "none")]) == 2
+
+
+def test_bellman_residual_and_padding_bonus_on_real_runs(tmp_path: Path) -> None:
+    """bench/bellman_residual.py on a real (short) Lift run: a residual is Q minus the
+    agent's own critic target drawn with the agent's noise (recomputed here, one draw); the
+    replay batch is the checkpoint's newest transitions; the greedy batch has a row per call
+    that the episode went on after, its s' the next call's s. bench/padding_bonus.py: push
+    (which reads all 7 entries) has no bonus; on the plain run the padding moves Q of some
+    primitive (std > 0); with agent.mask_unused_params every primitive's bonus and std is 0.
+    Folders without a checkpoint exit 2."""
+    import numpy as np
+    import torch
+
+    sys.path.insert(0, str(ROOT / "bench"))
+    try:
+        import bellman_residual as br
+        import padding_bonus
+        import probe_agent
+    finally:
+        sys.path.pop(0)
+    run = smoke_run("lift", tmp_path / "plain")
+    spec, agent, state = probe_agent.load_agent(run)
+    data = br.replay_batch(state, spec.agent.max_calls, 50)
+    idx, obs = probe_agent.newest(state, 50)
+    assert torch.equal(data["obs"], obs) and len(data["reward"]) == min(50, state["buffer"]["size"])
+    g = agent.gen.get_state()
+    got = br.residuals(agent, data, draws=1)
+    agent.gen.set_state(g)
+    with torch.no_grad():
+        y = agent.critic_target(data, agent.draw_noise(len(got)))
+        q = agent.critic(data["obs"], data["action"], data["params"]).min(0).values
+    np.testing.assert_allclose(got, (q - y).numpy(), rtol=1e-5, atol=1e-4)
+    greedy = br.greedy_batch(run, "Lift", [500])
+    assert torch.equal(greedy["obs"][1:], greedy["next_obs"][:-1])
+    assert greedy["call_index"].tolist() == list(range(len(greedy["obs"])))
+    m = br.measure(run, 50, [500], draws=2)
+    assert m["replay"]["all"]["n"] == len(got) and m["greedy"]["all"]["n"] == len(greedy["obs"])
+    assert "| all |" in br.render(m)
+
+    plain = padding_bonus.bonus(run, [500, 501], samples=64)
+    zero = pytest.approx(0.0, abs=1e-7)  # identical rows of one batch
+
+    def no_bonus(r: dict) -> bool:  # a Q of a batch of 1 against the mean of 64: float noise
+        return r["std"] == zero and abs(r["bonus"]) <= 1e-5 * max(1.0, abs(r["q_greedy"]))
+
+    assert no_bonus(plain["push"])
+    assert max(r["std"] for r in plain.values()) > 1e-5  # a short run: a small critic
+    masked = smoke_run("lift", tmp_path / "masked", ["agent.mask_unused_params=true"])
+    for r in padding_bonus.bonus(masked, [500], samples=64).values():
+        assert no_bonus(r)
+    for tool in (br, padding_bonus):
+        assert tool.main([str(tmp_path / "none")]) == 2
 
 
 def test_agent_peg_and_door_probes_on_real_runs(tmp_path: Path) -> None:
