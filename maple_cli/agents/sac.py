@@ -129,7 +129,6 @@ class Agent:
             layer_norm=spec.critic_layer_norm,
             param_mask=mask,
         )
-
         self.target_max = math.inf
         """The critic target's ceiling (agent.clip_target; inf: no clip)."""
         if spec.clip_target:
