@@ -146,11 +146,15 @@ def probe(folder: Path, n: int, samples: int = 8) -> dict:
         pi = (
             agent._task_logp(obs, call).exp() if agent.task is not None else torch.ones(len(idx), 1)
         )
+        # the raw logits: past +-logits_clamp the clamp passes them no gradient
+        z = agent.task(agent._task_input(obs, call))[0] if agent.task is not None else None
+        past = None if z is None else (z.abs() > agent.spec.logits_clamp).float()
         mean, log_std = agent._mean_log_std(agent.heads(obs))  # [heads, B, d]
+        mask = None if agent.lp_mask is None else agent.lp_mask.unsqueeze(1)
         qs, hs = [], []
         for _ in range(samples):
             eps = torch.randn(mean.shape, generator=gen)
-            x, lp = tanh_gaussian(mean, log_std, eps)
+            x, lp = tanh_gaussian(mean, log_std, eps, mask)
             qs.append(agent.critic.all_primitives(obs, x, frozen=True).min(0).values)
             hs.append(-lp)
         q = torch.stack(qs).mean(0)  # [k, B]
@@ -162,6 +166,8 @@ def probe(folder: Path, n: int, samples: int = 8) -> dict:
         rows.append({
             "k": a,
             "pi_t": float(pi[:, a].mean()),
+            "logit": None if z is None else float(z[:, a].mean()),
+            "beyond_clamp": None if past is None else float(past[:, a].mean()),
             "q": float(q[a].mean()),
             "q_det": float(q_det[a].mean()),
             "head_entropy": float(h[a].mean()),
@@ -209,6 +215,14 @@ def main(argv: list[str] | None = None) -> int:
             f"| {names[r['k']]} | {r['pi_t']:.2f} | {r['q']:.1f} | {r['q_det']:.1f} | "
             f"{r['head_entropy']:.1f} | {r['bonus']:.2f} | {r['soft']:.1f} | "
             f"{100 * r['stored_share']:.0f}% | {sr} |"
+        )
+    if out["rows"][0]["logit"] is not None:
+        print(
+            "\nRaw task logits (mean; share of states past the clamp, which passes no gradient): "
+            + ", ".join(
+                f"{names[r['k']]} {r['logit']:.1f} ({100 * r['beyond_clamp']:.0f}%)"
+                for r in out["rows"]
+            )
         )
     print("\nPre-tanh noise per parameter dimension (median over the states; padding included):")
     for r in out["rows"]:

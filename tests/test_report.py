@@ -804,7 +804,10 @@ def test_agent_peg_and_door_probes_on_real_runs(tmp_path: Path) -> None:
     every call is the straight push (dy -1, gripper closed), so the critic's Q of the call
     made is Q(push); with --fix the named entries of every atomic call are the given values.
     bench/door_latch.py on a real Door run: the hinge it reads is the one robosuite's
-    success test reads (open past 0.3 rad). A run of another task is refused by both."""
+    success test reads (open past 0.3 rad). A run of another task is refused by both. The
+    probe's raw task logits: past the clamp where the checkpoint's bias puts them."""
+    from maple_cli import run_folder as rf
+
     sys.path.insert(0, str(ROOT / "bench"))
     try:
         import door_latch
@@ -816,6 +819,13 @@ def test_agent_peg_and_door_probes_on_real_runs(tmp_path: Path) -> None:
     out = probe_agent.probe(run, n=64)
     assert [row["k"] for row in out["rows"]] == list(range(5))
     assert all(len(row["std"]) == 7 and min(row["std"]) > 0 for row in out["rows"])
+    assert all(row["beyond_clamp"] == 0.0 for row in out["rows"])  # a short run: small logits
+    state = rf.load_checkpoint(run)  # atomic's raw logit past the clamp, everywhere
+    state["agent"]["task"]["biases.2"][..., 0] += 50.0
+    rf.save_checkpoint(run, state)
+    moved = probe_agent.probe(run, n=64)["rows"]
+    assert moved[0]["beyond_clamp"] == 1.0 and moved[0]["logit"] > out["rows"][0]["logit"] + 40
+    assert [r["beyond_clamp"] for r in moved[1:]] == [0.0] * 4
     rows = peg_alignment.traces(run, [7], push_after=0)[7]
     assert rows and all(row["primitive"] == "atomic" for row in rows)
     assert all(row["params"] == [0.0, -1.0, 0.0, 0.0, 1.0] for row in rows)
