@@ -91,7 +91,6 @@ def _stats(v: np.ndarray) -> dict:
 
 def measure(folder: Path, n: int, seeds: list[int], draws: int) -> dict:
     spec, agent, state = load_agent(folder)
-    torch.manual_seed(0)
     names = list(spec.library.names)
     data = replay_batch(state, spec.agent.max_calls, n)
     greedy = greedy_batch(folder, spec.task.env, seeds)

@@ -23,27 +23,30 @@ import numpy as np
 import torch
 from probe_agent import greedy_q, has_checkpoint, load_agent, reset_state_parser
 
+from maple_cli import run_folder as rf
 from maple_cli.envs.factory import build_env
+from maple_cli.runner import saved_spec
 
 
 def bonus(folder: Path, seeds: list[int], samples: int) -> dict:
     """{primitive: {"used", "q_greedy", "bonus", "std"}}: medians over the reset states."""
-    spec, agent, _ = load_agent(folder)
-    if agent.variant.shared_head:
-        raise SystemExit(f"error: {folder}: a {spec.agent.method} run (one head for every "
-                         "primitive); this probe reads per-primitive heads")  # fmt: skip
+    spec = saved_spec(folder / rf.SPEC_YAML)
     env = build_env(spec)
     names, dims = list(spec.library.names), list(env.param_dims)
     g = torch.Generator().manual_seed(0)
     rows = []
     try:
+        spec, agent, _ = load_agent(folder, env)
+        if agent.variant.shared_head:
+            raise SystemExit(f"error: {folder}: a {spec.agent.method} run (one head for every "
+                             "primitive); this probe reads per-primitive heads")  # fmt: skip
         for seed in seeds:
             o = torch.as_tensor(env.reset(seed), dtype=torch.float32)[None]
             with torch.no_grad():
                 mean, _ = agent._mean_log_std(agent.heads(o))  # [heads, 1, d]
                 q = greedy_q(agent, o, mean)[:, 0]
                 x = torch.tanh(mean).expand(-1, samples, -1).clone()
-                for k, dk in enumerate(dims[: x.shape[0]]):
+                for k, dk in enumerate(dims):
                     n = x.shape[-1] - dk
                     x[k, :, dk:] = torch.rand(samples, n, generator=g) * 2 - 1
                 qu = agent.critic.all_primitives(o.expand(samples, -1), x, frozen=True)
@@ -63,7 +66,8 @@ def bonus(folder: Path, seeds: list[int], samples: int) -> dict:
     }
 
 
-def render(folder: Path, d: int, out: dict) -> str:
+def render(folder: Path, out: dict) -> str:
+    d = max(r["used"] for r in out.values())
     lines = [f"### {folder}: Q from the unused parameter entries (of {d})\n"]
     lines.append(
         "| primitive | entries used | Q, greedy | greedy - unused drawn | std over draws |"
@@ -85,8 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     if not has_checkpoint(args.run):
         return 2
     out = bonus(args.run, args.seeds, args.samples)
-    d = max(r["used"] for r in out.values())
-    print(json.dumps(out, indent=1) if args.json else render(args.run, d, out))
+    print(json.dumps(out, indent=1) if args.json else render(args.run, out))
     return 0
 
 

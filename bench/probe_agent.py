@@ -29,16 +29,21 @@ from maple_cli.envs.factory import build_env
 from maple_cli.runner import saved_spec
 
 
-def load_agent(folder: Path):
-    """(spec, agent, checkpoint state) of a run folder's last checkpoint, on the CPU."""
+def load_agent(folder: Path, env=None):
+    """(spec, agent, checkpoint state) of a run folder's last checkpoint, on the CPU. The
+    agent gets the library's own parameter sizes (agent.mask_unused_params reads them):
+    from `env`, the run's task already built, or from one built and closed here."""
     spec = saved_spec(folder / rf.SPEC_YAML)
     state = rf.load_checkpoint(folder)
     if state is None:
         raise SystemExit(f"error: {folder}: no checkpoint; give a run folder with checkpoints/")
     meta = state["agent"]["meta"]
-    env = build_env(spec)  # the library's own sizes (agent.mask_unused_params reads them)
-    dims = list(env.param_dims)
-    env.close()
+    if env is None:
+        env = build_env(spec)
+        dims = list(env.param_dims)
+        env.close()
+    else:
+        dims = list(env.param_dims)
     agent = make_agent(
         meta["obs_dim"],
         dims,
@@ -78,12 +83,13 @@ def greedy_episodes(
     x)` returns after the call (`obs`: the state the call started from). `override(env,
     call, a, x) -> (a, x)` may replace the policy's call before it is made. The checkpoint
     is read and the task built once for all seeds; a run of another task is refused."""
-    spec, agent, _ = load_agent(folder)
+    spec = saved_spec(folder / rf.SPEC_YAML)
     if spec.task.env != env_name:
         raise SystemExit(f"error: {folder}: a {spec.task.env} run; this probe is {env_name}'s")
     env = build_env(spec)
     out: dict[int, list[dict]] = {}
     try:
+        spec, agent, _ = load_agent(folder, env)
         for seed in seeds:
             rows = out[seed] = []
             obs = env.reset(seed)
