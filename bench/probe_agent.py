@@ -149,12 +149,11 @@ def probe(folder: Path, n: int, samples: int = 8) -> dict:
     alpha_t = float(agent.log_alpha_task.detach().exp())
     gen = torch.Generator().manual_seed(0)
     with torch.no_grad():
-        pi = (
-            agent._task_logp(obs, call).exp() if agent.task is not None else torch.ones(len(idx), 1)
-        )
-        # the raw logits: past +-logits_clamp the clamp passes them no gradient
-        z = agent.task(agent._task_input(obs, call))[0] if agent.task is not None else None
-        past = None if z is None else (z.abs() > agent.spec.logits_clamp).float()
+        pi, z, past = torch.ones(len(idx), 1), None, None
+        if agent.task is not None:  # the raw logits; the clamp passes those it cuts no gradient
+            logp, past = agent._task_logp(obs, call)
+            pi, past = logp.exp(), past.float()
+            z = agent.task(agent._task_input(obs, call))[0]
         mean, log_std = agent._mean_log_std(agent.heads(obs))  # [heads, B, d]
         mask = None if agent.lp_mask is None else agent.lp_mask.unsqueeze(1)
         qs, hs = [], []

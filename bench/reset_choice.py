@@ -52,7 +52,7 @@ def reset_rows(folder: Path, seeds: list[int]) -> tuple[list[str], float, list[d
         # every call's state is probed (one forward pass); the rows keep the first call's
         o = torch.as_tensor(obs, dtype=torch.float32)[None]
         with torch.no_grad():
-            pi = agent._task_logp(o, torch.zeros(1, dtype=torch.int64)).exp()[0]
+            pi = agent._task_logp(o, torch.zeros(1, dtype=torch.int64))[0].exp()[0]
             mean, _ = agent._mean_log_std(agent.heads(o))
             q = greedy_q(agent, o, mean)[:, 0]
         return {"pi": pi.tolist(), "q": q.tolist(), "greedy": int(a), "obs": obs}

@@ -145,6 +145,23 @@ TEMPERATURES = ("alpha_task", "alpha_param")
 a diagnostic, averaged over the updates between evaluations."""
 
 
+class TrainingDiverged(RuntimeError):
+    """A loss or temperature stopped being finite: every later update would be lost, so the
+    run fails at once (status failed) instead of spending its budget; the checkpoint on disk
+    predates the epoch."""
+
+
+def check_finite(acc: SinceEval, epoch: int) -> None:
+    """Raise TrainingDiverged when a loss or temperature since the last evaluation is NaN or
+    infinite (round 40's alpha_task reached inf and ran on for its whole budget)."""
+    bad = sorted(k for k, v in {**acc.loss_sums, **acc.alphas}.items() if not math.isfinite(v))
+    if bad:
+        raise TrainingDiverged(
+            f"training diverged in epoch {epoch}: {', '.join(bad)} no longer finite; the "
+            "run stopped; its last checkpoint predates this epoch"
+        )
+
+
 @dataclass
 class Counters:
     """Where a run stands; saved in every checkpoint (as a plain dict, `state_dict`)."""
@@ -528,6 +545,7 @@ class Runner:
             if not self._train():
                 self._save()
                 return False
+            check_finite(c.since_eval, n)
             last = n == tr.epochs
             if n % spec.eval.every == 0 or last:
                 self._evaluate(final=last, epoch=n)

@@ -8,9 +8,11 @@ import math
 import numpy as np
 import pytest
 import torch
+import torch.nn.functional as F
 from toy_pamdp import ToyPAMDP
 
 from maple_cli.agents import Agent, ReplayBuffer, make_agent
+from maple_cli.agents.sac import clamp_logits
 from maple_cli.spec.schema import AgentSpec, ExperimentSpec
 
 CPU = torch.device("cpu")
@@ -122,9 +124,9 @@ def test_open_loop_task_policy_ignores_the_observation() -> None:
         for p in agent.task.parameters():
             p.copy_(torch.randn(p.shape, generator=g) * 0.3)
     obs = torch.randn(5, env.obs_dim, generator=g)
-    same_call = agent._task_logp(obs, torch.full((5,), 2))
+    same_call = agent._task_logp(obs, torch.full((5,), 2))[0]
     assert torch.allclose(same_call, same_call[:1].expand(5, -1))
-    other_call = agent._task_logp(obs, torch.full((5,), 3))
+    other_call = agent._task_logp(obs, torch.full((5,), 3))[0]
     assert not torch.allclose(same_call, other_call)
 
 
@@ -221,7 +223,7 @@ def test_deterministic_action_is_argmax_and_tanh_mean() -> None:
     obs = env.reset(seed=3)
     a, x = agent.act(obs, 0, deterministic=True)
     o = torch.as_tensor(obs).reshape(1, -1)
-    assert a == int(agent._task_logp(o, torch.zeros(1, dtype=torch.long)).argmax())
+    assert a == int(agent._task_logp(o, torch.zeros(1, dtype=torch.long))[0].argmax())
     mean = agent.heads(o)[a, 0, : agent.d]
     np.testing.assert_allclose(x, torch.tanh(mean).detach().numpy(), rtol=1e-5)
     draws = {agent.act(obs, 0, deterministic=False)[1].tobytes() for _ in range(5)}
@@ -301,5 +303,53 @@ def test_masked_params_entropy_targets_per_used_entry() -> None:
     part = make_agent(env.obs_dim, [2, 0], _spec(mask_unused_params=True), device=CPU, seed=0)
     batch = _one_batch(env)
     out = part.losses(batch, 5, part.draw_noise(len(batch["obs"])))
-    pi = part._task_logp(batch["obs"], batch["call_index"]).exp()
+    pi = part._task_logp(batch["obs"], batch["call_index"])[0].exp()
     assert out["target_entropy_param"].item() == pytest.approx(-2.0 * pi[:, 0].mean().item())
+
+
+def test_clamp_modes_agree_inside_the_clamp() -> None:
+    """Logits within +-c: both modes give the same log pi_t and cut nothing (relative only
+    shifts them, which softmax ignores)."""
+    g = torch.Generator().manual_seed(0)
+    logits = (torch.rand(64, 5, generator=g) * 2 - 1) * 9.9
+    (za, cut_a), (zr, cut_r) = (clamp_logits(logits, 10.0, m) for m in ("absolute", "relative"))
+    torch.testing.assert_close(F.log_softmax(za, -1), F.log_softmax(zr, -1))
+    assert not cut_a.any() and not cut_r.any()
+
+
+def test_relative_clamp_keeps_the_gradient_the_absolute_one_cuts() -> None:
+    """Round 40's raw logits (all past +-10): the absolute clamp cuts every one, its log pi_t
+    is uniform over the three at +10 and no gradient reaches any logit; the relative clamp
+    cuts only those 20 below the largest, keeps log pi_t >= -20 - log k, and the largest
+    two still get a gradient."""
+    raw = torch.tensor([[21.7, -15.0, -11.4, 11.2, 41.0]])
+    for mode, cut_expected in (("absolute", [1, 1, 1, 1, 1]), ("relative", [0, 1, 1, 1, 0])):
+        logits = raw.clone().requires_grad_(True)
+        z, cut = clamp_logits(logits, 10.0, mode)
+        logp = F.log_softmax(z, -1)
+        assert cut.int().tolist() == [cut_expected]
+        assert logp.min() >= -20 - math.log(5) - 1e-4
+        entropy = -(logp.exp() * logp).sum()
+        entropy.backward()
+        moved = (logits.grad.abs() > 0).int().tolist()[0]
+        assert moved == ([0] * 5 if mode == "absolute" else [1, 0, 0, 0, 1])
+
+
+@pytest.mark.parametrize("mode", ["absolute", "relative"])
+def test_task_network_frozen_past_the_clamp_only_in_absolute_mode(mode: str) -> None:
+    """A task network whose logits are all past the clamp (last layer: bias 41 and 21.7):
+    the losses report the share cut, and the policy loss's gradient reaches the task
+    network in relative mode only."""
+    env = ToyPAMDP()
+    agent = make_agent(
+        env.obs_dim, env.param_dims, _spec(logits_clamp_mode=mode), device=CPU, seed=0
+    )
+    with torch.no_grad():
+        agent.task.weights[-1].zero_()
+        agent.task.biases[-1].copy_(torch.tensor([41.0, 21.7]))
+    batch = _one_batch(env)
+    out = agent.losses(batch, 5, agent.draw_noise(len(batch["obs"])))
+    assert out["task_logits_clamped"].item() == (1.0 if mode == "absolute" else 0.0)
+    out["policy_loss"].backward()
+    grad = sum(p.grad.abs().sum() for p in agent.task.parameters() if p.grad is not None)
+    assert (grad > 0) == (mode == "relative")

@@ -99,7 +99,17 @@ def numpy_losses(agent, batch: dict, noise: dict, epoch: int) -> dict[str, float
             return np.zeros((o.shape[0], 1))
         inp = np.eye(s.max_calls)[call] if s.method == "open_loop" else o
         logits = _mlp(*_net(agent.task, 0), inp)
-        return _log_softmax(np.clip(logits, -s.logits_clamp, s.logits_clamp))
+        c = s.logits_clamp
+        if s.logits_clamp_mode == "relative":  # less the largest, floored at -2c
+            return _log_softmax(np.maximum(logits - logits.max(1, keepdims=True), -2 * c))
+        return _log_softmax(np.clip(logits, -c, c))
+
+    def clamped_share(o, call):
+        inp = np.eye(s.max_calls)[call] if s.method == "open_loop" else o
+        logits = _mlp(*_net(agent.task, 0), inp)
+        if s.logits_clamp_mode == "relative":
+            return float((logits - logits.max(1, keepdims=True) < -2 * s.logits_clamp).mean())
+        return float((np.abs(logits) > s.logits_clamp).mean())
 
     def head(j):
         return 0 if s.method == "flat" else j
@@ -164,15 +174,13 @@ def numpy_losses(agent, batch: dict, noise: dict, epoch: int) -> dict[str, float
         ent_p += -pi[:, j] * lpj
         tgt_p_rows += pi[:, j] * tgt_p_of(j)
     ent_t = -(pi * logp).sum(1).mean()
+    has_task = k > 1 and not agent.fixed_sketch
     return {
+        "task_logits_clamped": clamped_share(obs, nb["call_index"]) if has_task else 0.0,
         "q1_loss": float(((q1 - y) ** 2).mean()),
         "q2_loss": float(((q2 - y) ** 2).mean()),
         "policy_loss": float(policy.mean()),
-        "alpha_task_loss": (
-            -agent.log_alpha_task.item() * (tgt_t - ent_t)
-            if k > 1 and not agent.fixed_sketch
-            else 0.0
-        ),
+        "alpha_task_loss": (-agent.log_alpha_task.item() * (tgt_t - ent_t) if has_task else 0.0),
         "alpha_param_loss": -agent.log_alpha_param.item() * (tgt_p_rows.mean() - ent_p.mean()),
     }
 
@@ -186,6 +194,8 @@ def _agent(
     critic_layer_norm: bool = False,
     clip_target: bool = False,
     mask_unused_params: bool = False,
+    logits_clamp: float = 10.0,
+    logits_clamp_mode: str = "absolute",
 ):
     spec = AgentSpec(
         method=method, hidden_sizes=[5, 4], reward_scale=5.0, gamma=0.9, max_calls=4,
@@ -193,7 +203,8 @@ def _agent(
         backup_entropy=backup_entropy,
         sketch={"primitives": ["grasp", "reach"] if sketch else []},
         critic_layer_norm=critic_layer_norm, clip_target=clip_target,
-        mask_unused_params=mask_unused_params,
+        mask_unused_params=mask_unused_params, logits_clamp=logits_clamp,
+        logits_clamp_mode=logits_clamp_mode,
     )  # fmt: skip
     agent = make_agent(
         OBS, param_dims, spec, device=torch.device("cpu"), seed=seed, reward_max=REWARD_MAX
@@ -383,3 +394,19 @@ def test_critic_all_primitives_equals_one_hot_input(layer_norm: bool) -> None:
     for j in range(agent.k):
         q_j = agent.critic(obs, torch.full((B,), j), x[j])
         torch.testing.assert_close(q_all[:, j], q_j)
+
+
+@pytest.mark.parametrize(("method", "param_dims"), [("maple", [1, 2, 2]), ("open_loop", [2, 1, 2])])
+@pytest.mark.parametrize("mode", ["absolute", "relative"])
+def test_clamp_modes_match_numpy(method: str, param_dims: list[int], mode: str) -> None:
+    """agent.logits_clamp_mode against the numpy formulas, with a clamp (0.5) that the
+    large test weights' logits pass, so that each mode cuts some and the two differ."""
+    agent = _agent(method, param_dims, logits_clamp=0.5, logits_clamp_mode=mode)
+    batch = _batch(agent.k, agent.d)
+    batch["call_index"] = batch["call_index"].clamp(max=3)
+    got, _, noise = _assert_matches_numpy(agent, batch, 5)
+    assert 0 < got["task_logits_clamped"] < 1
+    other = "relative" if mode == "absolute" else "absolute"
+    twin = _agent(method, param_dims, logits_clamp=0.5, logits_clamp_mode=other)
+    twin_out = {key: v.item() for key, v in twin.losses(batch, 5, noise).items()}
+    assert twin_out["policy_loss"] != pytest.approx(got["policy_loss"])

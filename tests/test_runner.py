@@ -13,7 +13,7 @@ from toy_pamdp import ToyPAMDP
 from maple_cli import run_folder as rf
 from maple_cli.logging.readers import read_episodes
 from maple_cli.run_folder import RunFolderError
-from maple_cli.runner import Counters, Runner
+from maple_cli.runner import Counters, Runner, TrainingDiverged, checkpoint_counters
 from maple_cli.spec.schema import ExperimentSpec
 
 VOLATILE = ("wall_s", "updates_per_s")
@@ -380,3 +380,19 @@ def test_checkpoint_counters_resume_and_other_formats_are_refused(tmp_path: Path
         assert (tmp_path / "run.json").read_bytes() == before
     rf.save_checkpoint(tmp_path, good)
     assert Runner(spec, tmp_path, env=ToyPAMDP()).run(resume=True) is not None
+
+
+def test_a_run_whose_temperature_overflows_fails_at_that_epoch(tmp_path: Path) -> None:
+    """A task-entropy target no policy can reach (10 log k) and a temperature step of 1 per
+    update: log alpha_task passes float32's exp range (~88) within epoch 3's updates (30 per
+    epoch), as round 40's did (without the entropy bonus in the target, so Q stays finite).
+    The run fails there, naming it, and keeps its epoch-2 checkpoint."""
+    agent = {"task_entropy_factor": 10.0, "alpha_lr": 1.0, "backup_entropy": False}
+    spec = toy_spec(agent=agent)
+    with pytest.raises(TrainingDiverged, match=r"epoch [34]: .*alpha_task"):
+        Runner(spec, tmp_path, budget="toy", command="maple run x", env=ToyPAMDP()).run()
+    info = json.loads((tmp_path / "run.json").read_text())
+    assert info["status"] == "failed" and "TrainingDiverged" in info["error"]
+    assert (tmp_path / "error.log").is_file()
+    assert checkpoint_counters(tmp_path, rf.load_checkpoint(tmp_path)).epoch == 2
+    assert not (tmp_path / "final.json").exists()

@@ -180,12 +180,14 @@ class Agent:
             return F.one_hot(idx, self.spec.max_calls).to(obs.dtype)
         return obs
 
-    def _task_logp(self, obs: torch.Tensor, call_index: torch.Tensor) -> torch.Tensor:
-        """log pi_t(.|s) [B, k] from logits clamped to +-logits_clamp."""
+    def _task_logp(
+        self, obs: torch.Tensor, call_index: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """log pi_t(.|s) [B, k] from the clamped logits, and which raw logits the clamp cut."""
         assert self.task is not None
         logits = self.task(self._task_input(obs, call_index))[0]
-        c = self.spec.logits_clamp
-        return F.log_softmax(logits.clamp(-c, c), dim=-1)
+        z, cut = clamp_logits(logits, self.spec.logits_clamp, self.spec.logits_clamp_mode)
+        return F.log_softmax(z, dim=-1), cut
 
     def _mean_log_std(self, out: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         lo, hi = self.spec.log_std_bounds
@@ -204,7 +206,7 @@ class Agent:
             a = int(primitive)
         elif self.task is not None:
             ci = torch.tensor([call_index], device=self.device)
-            logp = self._task_logp(o, ci)
+            logp = self._task_logp(o, ci)[0]
             if deterministic:
                 a = int(logp.argmax(-1).item())
             else:
@@ -243,7 +245,7 @@ class Agent:
             next_a = batch["next_action"].clamp(min=0)
             next_lp_t = torch.zeros_like(reward)
         elif self.task is not None:
-            next_logp_t = self._task_logp(next_obs, batch["next_call_index"])
+            next_logp_t = self._task_logp(next_obs, batch["next_call_index"])[0]
             next_a = sample_categorical(next_logp_t, noise["next_u"])
             next_lp_t = next_logp_t.gather(1, next_a.unsqueeze(1)).squeeze(1)
         else:
@@ -272,6 +274,7 @@ class Agent:
         alpha_t = self.log_alpha_task.detach().exp()
         alpha_p = self.log_alpha_param.detach().exp()
         has_task = self.task is not None
+        clamped = torch.zeros((), device=self.device)  # share of task logits the clamp cut
 
         y = self.critic_target(batch, noise)
 
@@ -292,7 +295,9 @@ class Agent:
             tgt_p = target_p if target_pk is None else (w * target_pk).sum(0).mean()
             alpha_t_loss = torch.zeros((), device=self.device)
         elif has_task:
-            logp_t = self._task_logp(obs, batch["call_index"]).T  # [k, B]
+            logp_t, cut = self._task_logp(obs, batch["call_index"])
+            logp_t = logp_t.T  # [k, B]
+            clamped = cut.float().mean()
             pi_t = logp_t.exp()
             policy_loss = (pi_t * (alpha_p * lp_p + alpha_t * logp_t - q_new)).sum(0).mean()
             w = pi_t.detach()
@@ -318,6 +323,7 @@ class Agent:
             "entropy_task": ent_t,
             "entropy_param": ent_p,
             "q_mean": q.detach().mean(),
+            "task_logits_clamped": clamped,
             "target_entropy_task": torch.tensor(target_t),
             "target_entropy_param": torch.as_tensor(tgt_p),
         }
@@ -380,6 +386,19 @@ class Agent:
         self.alpha_opt.load_state_dict(d["alpha_opt"])
         self.gen.set_state(d["gen"])
         self.act_gen.set_state(d["act_gen"])
+
+
+def clamp_logits(logits: torch.Tensor, c: float, mode: str) -> tuple[torch.Tensor, torch.Tensor]:
+    """(logits as pi_t reads them, where the clamp cut them) per agent.logits_clamp_mode.
+
+    absolute: clamped to +-c, which passes no gradient past it. relative: less their largest
+    (a shift softmax ignores; detached so the gradient is that of the raw logits), clamped
+    below at -2c: the same floor on log pi_t, and the largest are never cut. Both leave
+    logits within +-c as they are, up to the shift."""
+    if mode == "absolute":
+        return logits.clamp(-c, c), logits.abs() > c
+    z = logits - logits.max(-1, keepdim=True).values.detach()
+    return z.clamp(min=-2 * c), z < -2 * c
 
 
 def make_agent(

@@ -410,6 +410,12 @@ class AgentSpec(Strict):
     (docs/cpu_budget.md round 20). Wipe's completing step can exceed task.reward_scale."""
     logits_clamp: float = Field(10.0, gt=0, le=1000)
     """Task-policy logits are clamped to +-logits_clamp (reference: 10)."""
+    logits_clamp_mode: Literal["absolute", "relative"] = "absolute"
+    """absolute: each raw logit clamped to +-logits_clamp (the reference). relative: the
+    logits less their largest, clamped below at -2 logits_clamp: the same floor on
+    log pi_t, but the largest logits are never clamped, so the task network always gets a
+    gradient. Not in the paper: an absolute clamp passes no gradient to a logit past it,
+    and round 40's task network froze when every logit left it (docs/cpu_budget.md)."""
     log_std_bounds: tuple[
         Annotated[float, Field(ge=-50, le=10)], Annotated[float, Field(ge=-50, le=10)]
     ] = (-20.0, 2.0)
