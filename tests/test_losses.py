@@ -94,22 +94,23 @@ def numpy_losses(agent, batch: dict, noise: dict, epoch: int) -> dict[str, float
     tgt_t = tgt_t if k > 1 else 0.0
     tgt_p = s.high_entropy.param_target if high else -float(d)
 
+    def task_logits(o, call):
+        inp = np.eye(s.max_calls)[call] if s.method == "open_loop" else o
+        return _mlp(*_net(agent.task, 0), inp)
+
     def task_logp(o, call):
         if k == 1:
             return np.zeros((o.shape[0], 1))
-        inp = np.eye(s.max_calls)[call] if s.method == "open_loop" else o
-        logits = _mlp(*_net(agent.task, 0), inp)
-        c = s.logits_clamp
+        logits, c = task_logits(o, call), s.logits_clamp
         if s.logits_clamp_mode == "relative":  # less the largest, floored at -2c
             return _log_softmax(np.maximum(logits - logits.max(1, keepdims=True), -2 * c))
         return _log_softmax(np.clip(logits, -c, c))
 
     def clamped_share(o, call):
-        inp = np.eye(s.max_calls)[call] if s.method == "open_loop" else o
-        logits = _mlp(*_net(agent.task, 0), inp)
+        logits, c = task_logits(o, call), s.logits_clamp
         if s.logits_clamp_mode == "relative":
-            return float((logits - logits.max(1, keepdims=True) < -2 * s.logits_clamp).mean())
-        return float((np.abs(logits) > s.logits_clamp).mean())
+            return float((logits - logits.max(1, keepdims=True) < -2 * c).mean())
+        return float((np.abs(logits) > c).mean())
 
     def head(j):
         return 0 if s.method == "flat" else j
