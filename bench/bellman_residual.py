@@ -24,9 +24,12 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from probe_agent import greedy_episodes, has_checkpoint, load_agent, newest, reset_state_parser
+from probe_agent import has_checkpoint, load_agent, newest, play_greedy, reset_state_parser
 
+from maple_cli import run_folder as rf
 from maple_cli.agents.buffer import ReplayBuffer
+from maple_cli.envs.factory import build_env
+from maple_cli.runner import saved_spec
 
 
 def residuals(agent, batch: dict[str, torch.Tensor], draws: int) -> np.ndarray:
@@ -46,16 +49,12 @@ def replay_batch(state: dict, max_calls: int, n: int) -> dict[str, torch.Tensor]
     return rb.rows(newest(state, n)[0])
 
 
-def greedy_batch(folder: Path, env_name: str, seeds: list[int]) -> dict[str, torch.Tensor]:
-    """Every call of the greedy episodes from `seeds` that the episode went on after (so
-    that s' is the next call's state), as a batch."""
-
-    def row(env, agent, obs, a, x) -> dict:
-        return {"obs": obs, "a": int(a), "x": np.asarray(x, np.float32)}
-
+def greedy_batch(episodes: dict[int, list[dict]]) -> dict[str, torch.Tensor]:
+    """Every call of the greedy episodes (`play_greedy` with `greedy_row`) that the episode
+    went on after (so that s' is the next call's state), as a batch."""
     cols: dict[str, list] = {k: [] for k in ("obs", "action", "params", "reward", "next_obs")}
     cols.update(call_index=[], next_call_index=[], done=[])
-    for ep in greedy_episodes(folder, env_name, seeds, row).values():
+    for ep in episodes.values():
         for t, (c, nxt) in enumerate(zip(ep, ep[1:], strict=False)):
             cols["obs"].append(c["obs"])
             cols["action"].append(c["a"])
@@ -70,6 +69,11 @@ def greedy_batch(folder: Path, env_name: str, seeds: list[int]) -> dict[str, tor
         k: torch.as_tensor(np.asarray(v), dtype=torch.int64 if k in ints else torch.float32)
         for k, v in cols.items()
     }
+
+
+def greedy_row(env, agent, obs, a, x) -> dict:
+    """What `greedy_batch` needs of each greedy call: its state, primitive and parameters."""
+    return {"obs": obs, "a": int(a), "x": np.asarray(x, np.float32)}
 
 
 def grouped(names: list[str], batch: dict[str, torch.Tensor], res: np.ndarray) -> dict:
@@ -90,10 +94,15 @@ def _stats(v: np.ndarray) -> dict:
 
 
 def measure(folder: Path, n: int, seeds: list[int], draws: int) -> dict:
-    spec, agent, state = load_agent(folder)
+    env = build_env(saved_spec(folder / rf.SPEC_YAML))  # read and built once for both parts
+    try:
+        spec, agent, state = load_agent(folder, env)
+        episodes = play_greedy(env, agent, spec.agent.max_calls, seeds, greedy_row)
+    finally:
+        env.close()
     names = list(spec.library.names)
     data = replay_batch(state, spec.agent.max_calls, n)
-    greedy = greedy_batch(folder, spec.task.env, seeds)
+    greedy = greedy_batch(episodes)
     return {
         "run": str(folder),
         "replay": grouped(names, data, residuals(agent, data, draws)),

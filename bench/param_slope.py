@@ -32,8 +32,6 @@ import numpy as np
 import torch
 from probe_agent import load_agent, newest
 
-from maple_cli.envs.factory import build_env
-
 EDGE = 0.9
 """|tanh mean| above which a greedy parameter counts as at its box's edge."""
 GRID = (-1.0, -0.5, 0.0, 0.5, 1.0)
@@ -49,9 +47,7 @@ def slopes(spec, agent, state: dict, n: int) -> dict:
     checkpoint (`load_agent`): the greedy value, its share at the edge, the policy's own
     spread there (the Gaussian's std before the tanh), the critic's slope and Q over the
     GRID."""
-    env = build_env(spec)
-    names, dims = list(env.names), list(env.param_dims)
-    env.close()
+    names, dims = list(spec.library.names), agent.param_dims  # the agent's are the task's
     idx, obs = newest(state, n)
     with torch.no_grad():
         mean, log_std = agent._mean_log_std(agent.heads(obs))  # [heads, B, d]

@@ -87,31 +87,43 @@ def greedy_episodes(
     if spec.task.env != env_name:
         raise SystemExit(f"error: {folder}: a {spec.task.env} run; this probe is {env_name}'s")
     env = build_env(spec)
-    out: dict[int, list[dict]] = {}
     try:
         spec, agent, _ = load_agent(folder, env)
-        for seed in seeds:
-            rows = out[seed] = []
-            obs = env.reset(seed)
-            for call in range(spec.agent.max_calls):
-                a, x = agent.act(obs, call, deterministic=True)
-                if override is not None:
-                    a, x = override(env, call, a, x)
-                before = obs
-                obs, r, done, info = env.step(a, x)
-                rows.append(
-                    {
-                        "primitive": env.names[a],
-                        "params": [round(float(v), 2) for v in x[: env.param_dims[a]]],
-                        "reward": float(r),
-                        **row(env, agent, before, a, x),
-                        "success": env.task_success(),
-                    }
-                )
-                if done or info.get("discard"):
-                    break
+        return play_greedy(env, agent, spec.agent.max_calls, seeds, row, override)
     finally:
         env.close()
+
+
+def play_greedy(
+    env,
+    agent,
+    max_calls: int,
+    seeds: list[int],
+    row: Callable[..., dict],
+    override: Callable[..., tuple] | None = None,
+) -> dict[int, list[dict]]:
+    """The episodes of `greedy_episodes` with a task and an agent already at hand."""
+    out: dict[int, list[dict]] = {}
+    for seed in seeds:
+        rows = out[seed] = []
+        obs = env.reset(seed)
+        for call in range(max_calls):
+            a, x = agent.act(obs, call, deterministic=True)
+            if override is not None:
+                a, x = override(env, call, a, x)
+            before = obs
+            obs, r, done, info = env.step(a, x)
+            rows.append(
+                {
+                    "primitive": env.names[a],
+                    "params": [round(float(v), 2) for v in x[: env.param_dims[a]]],
+                    "reward": float(r),
+                    **row(env, agent, before, a, x),
+                    "success": env.task_success(),
+                }
+            )
+            if done or info.get("discard"):
+                break
     return out
 
 
@@ -151,9 +163,9 @@ def probe(folder: Path, n: int, samples: int = 8) -> dict:
     with torch.no_grad():
         pi, z, past = torch.ones(len(idx), 1), None, None
         if agent.task is not None:  # the raw logits; the clamp passes those it cuts no gradient
-            logp, past = agent._task_logp(obs, call)
+            z = agent._task_logits(obs, call)
+            logp, past = agent._task_logp(obs, call, z)
             pi, past = logp.exp(), past.float()
-            z = agent.task(agent._task_input(obs, call))[0]
         mean, log_std = agent._mean_log_std(agent.heads(obs))  # [heads, B, d]
         mask = None if agent.lp_mask is None else agent.lp_mask.unsqueeze(1)
         qs, hs = [], []

@@ -776,7 +776,7 @@ def test_bellman_residual_and_padding_bonus_on_real_runs(tmp_path: Path) -> None
         y = agent.critic_target(data, agent.draw_noise(len(got)))
         q = agent.critic(data["obs"], data["action"], data["params"]).min(0).values
     np.testing.assert_allclose(got, (q - y).numpy(), rtol=1e-5, atol=1e-4)
-    greedy = br.greedy_batch(run, "Lift", [500])
+    greedy = br.greedy_batch(probe_agent.greedy_episodes(run, "Lift", [500], br.greedy_row))
     assert torch.equal(greedy["obs"][1:], greedy["next_obs"][:-1])
     assert greedy["call_index"].tolist() == list(range(len(greedy["obs"])))
     m = br.measure(run, 50, [500], draws=2)

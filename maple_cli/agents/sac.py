@@ -180,12 +180,18 @@ class Agent:
             return F.one_hot(idx, self.spec.max_calls).to(obs.dtype)
         return obs
 
-    def _task_logp(
-        self, obs: torch.Tensor, call_index: torch.Tensor
-    ) -> tuple[torch.Tensor, torch.Tensor]:
-        """log pi_t(.|s) [B, k] from the clamped logits, and which raw logits the clamp cut."""
+    def _task_logits(self, obs: torch.Tensor, call_index: torch.Tensor) -> torch.Tensor:
+        """The task network's raw logits [B, k], before the clamp."""
         assert self.task is not None
-        logits = self.task(self._task_input(obs, call_index))[0]
+        return self.task(self._task_input(obs, call_index))[0]
+
+    def _task_logp(
+        self, obs: torch.Tensor, call_index: torch.Tensor, logits: torch.Tensor | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """log pi_t(.|s) [B, k] from the clamped logits, and which raw logits the clamp cut
+        (`logits`: the raw ones of `_task_logits`, where the caller has them already)."""
+        if logits is None:
+            logits = self._task_logits(obs, call_index)
         z, cut = clamp_logits(logits, self.spec.logits_clamp, self.spec.logits_clamp_mode)
         return F.log_softmax(z, dim=-1), cut
 
