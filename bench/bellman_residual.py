@@ -24,12 +24,9 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from probe_agent import has_checkpoint, load_agent, newest, play_greedy, reset_state_parser
+from probe_agent import has_checkpoint, newest, opened_run, play_greedy, reset_state_parser
 
-from maple_cli import run_folder as rf
 from maple_cli.agents.buffer import ReplayBuffer
-from maple_cli.envs.factory import build_env
-from maple_cli.runner import saved_spec
 
 
 def residuals(agent, batch: dict[str, torch.Tensor], draws: int) -> np.ndarray:
@@ -94,12 +91,8 @@ def _stats(v: np.ndarray) -> dict:
 
 
 def measure(folder: Path, n: int, seeds: list[int], draws: int) -> dict:
-    env = build_env(saved_spec(folder / rf.SPEC_YAML))  # read and built once for both parts
-    try:
-        spec, agent, state = load_agent(folder, env)
+    with opened_run(folder) as (spec, env, agent, state):  # read and built once for both parts
         episodes = play_greedy(env, agent, spec.agent.max_calls, seeds, greedy_row)
-    finally:
-        env.close()
     names = list(spec.library.names)
     data = replay_batch(state, spec.agent.max_calls, n)
     greedy = greedy_batch(episodes)

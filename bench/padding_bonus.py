@@ -21,22 +21,15 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from probe_agent import greedy_q, has_checkpoint, load_agent, reset_state_parser
-
-from maple_cli import run_folder as rf
-from maple_cli.envs.factory import build_env
-from maple_cli.runner import saved_spec
+from probe_agent import greedy_q, has_checkpoint, opened_run, reset_state_parser
 
 
 def bonus(folder: Path, seeds: list[int], samples: int) -> dict:
     """{primitive: {"used", "q_greedy", "bonus", "std"}}: medians over the reset states."""
-    spec = saved_spec(folder / rf.SPEC_YAML)
-    env = build_env(spec)
-    names, dims = list(spec.library.names), list(env.param_dims)
     g = torch.Generator().manual_seed(0)
     rows = []
-    try:
-        spec, agent, _ = load_agent(folder, env)
+    with opened_run(folder) as (spec, env, agent, _):
+        names, dims = list(spec.library.names), list(env.param_dims)
         if agent.variant.shared_head:
             raise SystemExit(f"error: {folder}: a {spec.agent.method} run (one head for every "
                              "primitive); this probe reads per-primitive heads")  # fmt: skip
@@ -52,8 +45,6 @@ def bonus(folder: Path, seeds: list[int], samples: int) -> dict:
                 qu = agent.critic.all_primitives(o.expand(samples, -1), x, frozen=True)
                 qu = qu.min(0).values  # [k, samples]
             rows.append((q.numpy(), qu.mean(1).numpy(), qu.std(1).numpy()))
-    finally:
-        env.close()
     q, qm, qs = (np.array([r[i] for r in rows]) for i in range(3))
     return {
         name: {

@@ -16,7 +16,8 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -83,13 +84,21 @@ def greedy_episodes(
     x)` returns after the call (`obs`: the state the call started from). `override(env,
     call, a, x) -> (a, x)` may replace the policy's call before it is made. The checkpoint
     is read and the task built once for all seeds; a run of another task is refused."""
+    with opened_run(folder, env_name) as (spec, env, agent, _):
+        return play_greedy(env, agent, spec.agent.max_calls, seeds, row, override)
+
+
+@contextmanager
+def opened_run(folder: Path, env_name: str | None = None) -> Iterator[tuple]:
+    """(spec, task, agent, checkpoint state) of a run folder's last checkpoint, the task
+    built once and closed on leaving; with `env_name`, a run of another task is refused."""
     spec = saved_spec(folder / rf.SPEC_YAML)
-    if spec.task.env != env_name:
+    if env_name is not None and spec.task.env != env_name:
         raise SystemExit(f"error: {folder}: a {spec.task.env} run; this probe is {env_name}'s")
     env = build_env(spec)
     try:
-        spec, agent, _ = load_agent(folder, env)
-        return play_greedy(env, agent, spec.agent.max_calls, seeds, row, override)
+        spec, agent, state = load_agent(folder, env)
+        yield spec, env, agent, state
     finally:
         env.close()
 

@@ -98,19 +98,20 @@ def numpy_losses(agent, batch: dict, noise: dict, epoch: int) -> dict[str, float
         inp = np.eye(s.max_calls)[call] if s.method == "open_loop" else o
         return _mlp(*_net(agent.task, 0), inp)
 
+    def clamped(o, call):  # (the clamped logits, which raw ones the clamp cut)
+        logits, c = task_logits(o, call), s.logits_clamp
+        if s.logits_clamp_mode == "relative":  # less the largest, floored at -2c
+            rel = logits - logits.max(1, keepdims=True)
+            return np.maximum(rel, -2 * c), rel < -2 * c
+        return np.clip(logits, -c, c), np.abs(logits) > c
+
     def task_logp(o, call):
         if k == 1:
             return np.zeros((o.shape[0], 1))
-        logits, c = task_logits(o, call), s.logits_clamp
-        if s.logits_clamp_mode == "relative":  # less the largest, floored at -2c
-            return _log_softmax(np.maximum(logits - logits.max(1, keepdims=True), -2 * c))
-        return _log_softmax(np.clip(logits, -c, c))
+        return _log_softmax(clamped(o, call)[0])
 
     def clamped_share(o, call):
-        logits, c = task_logits(o, call), s.logits_clamp
-        if s.logits_clamp_mode == "relative":
-            return float((logits - logits.max(1, keepdims=True) < -2 * c).mean())
-        return float((np.abs(logits) > c).mean())
+        return float(clamped(o, call)[1].mean())
 
     def head(j):
         return 0 if s.method == "flat" else j
