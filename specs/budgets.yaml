@@ -61,13 +61,13 @@ budgets:
       bonus in the critic's target (agent.backup_entropy false), layer norm in the critics,
       a task-entropy target of 0.75 log k after the phase (paper 0.5), and a discount of
       0.95 per call for the baselines whose calls are primitives (about 0.995 per atomic
-      step); atomic and dac keep the paper's 0.99, their call being one atomic step. 200k
-      atomic steps; measured with two runs side by side: MAPLE 96-124 min per run (the
-      table's cells), Atomic 49-59. Learns Lift and Door (100%; Lift table seeds 0-1, Door table seed 0) and PickPlaceCan (95/80/70% on seeds 1/0/101); PegInsertion 30/0/85%
-      (seeds 0/1/2: found at 127k, never, 88k steps; search seed 100: never, also at 1 update per 3 steps or with a 40-epoch phase, rounds 31-32); not yet Stack, NutAssemblyRound, Cleanup or Wipe
-      (docs/cpu_budget.md, round 28 and "Where this stands"). Atomic under it (seed 0):
-      Lift 100% (seeds 1-2: 100, 85%), Door 0% (seed 1: 0%), PickPlaceCan 0%, Stack 0% (seed 1:
-      0%), PegInsertion 0% (seeds 1-2: 0, 0%).
+      step); atomic and dac keep the paper's 0.99, their call being one atomic step.
+      Since 2026-12-24 the critics also see only the parameters a primitive uses
+      (agent.mask_unused_params) and the task logits are clamped relative to their largest
+      (agent.logits_clamp_mode relative): search rounds 40-48. 200k atomic steps; measured
+      with two runs side by side: MAPLE 96-124 min per run, Atomic 49-59. Results per task
+      and seed: bench/results/table and docs/results.md (the MAPLE cells run before
+      2026-12-24 ran without the two options; their spec.yaml says so).
     # Why backup_entropy false: holding the task entropy near its maximum in the phase takes
     # alpha_task ~17, the bonus then inflates Q to ~1000 per call, and washing that out
     # after the phase takes ~140k updates at gamma 0.99 and tau 5e-3: the task policy
@@ -77,6 +77,14 @@ budgets:
     # from scratch only with the three (rounds 9, 16, 19-21); Lift and Door keep 100% with
     # them (round 25). gamma is per call: 0.95 per atomic step would give atomic and dac a
     # ~20-step horizon, which the paper does not do, hence the per-baseline entries.
+    # Why mask_unused_params and logits_clamp_mode relative: a head's unused (padded)
+    # entries let the critic rank primitives by its errors there (release got +8 over its
+    # target on Stack, round 40); the mask alone froze the task network on PegInsertion
+    # seed 101 (round 44: every logit past the absolute clamp, no gradient), the relative
+    # clamp removes that. Search seeds, mean success over epochs 25-125 (final): Stack 100
+    # 20.5% (40%; box alone 27.1%, 20%), Stack 101 21.0% (30%; box alone 2.4%, 35%),
+    # PegInsertion 100 11.4% (45%, mask alone; before 0%, 0%), 101 2.4% (0%); Lift and
+    # Door 100% (no cost, round 48). Atomic is unaffected: one primitive, no padding.
     overrides:
       agent:
         hidden_sizes: [256, 256]
@@ -89,6 +97,8 @@ budgets:
         critic_layer_norm: true
         task_entropy_factor: 0.75
         gamma: 0.95
+        mask_unused_params: true
+        logits_clamp_mode: relative
         high_entropy: {epochs: 20}
       train:
         epochs: 130

@@ -291,6 +291,7 @@ def test_the_cpu_budget_discounts_per_call_by_baseline(baseline: str) -> None:
     one_step_calls = baseline in ("atomic", "dac")
     assert spec.agent.gamma == (0.99 if one_step_calls else 0.95)
     assert spec.agent.critic_layer_norm and spec.agent.task_entropy_factor == 0.75
+    assert spec.agent.mask_unused_params and spec.agent.logits_clamp_mode == "relative"
     assert spec.train.epochs == 130
     forced = load_spec(ROOT / "specs/lift.yaml", baseline, "cpu", ["agent.gamma=0.9"])
     assert forced.agent.gamma == 0.9
