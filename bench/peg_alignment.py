@@ -56,7 +56,7 @@ def traces(
     """One deterministic episode of the run's last checkpoint per seed; one row per call."""
     fixed = {ATOMIC_ENTRIES.index(name): value for name, value in (fix or {}).items()}
 
-    def override(env, call: int, a: int, x: np.ndarray) -> tuple[int, np.ndarray]:
+    def override(env, obs, call: int, a: int, x: np.ndarray) -> tuple[int, np.ndarray]:
         atomic, push = push_call(env)
         if push_after is not None and call >= push_after:
             return atomic, push

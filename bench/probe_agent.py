@@ -82,7 +82,7 @@ def greedy_episodes(
     """One deterministic episode of a run's last checkpoint per seed, one row per call:
     primitive, used parameters, reward and task success, plus what `row(env, agent, obs, a,
     x)` returns after the call (`obs`: the state the call started from). `override(env,
-    call, a, x) -> (a, x)` may replace the policy's call before it is made. The checkpoint
+    obs, call, a, x) -> (a, x)` may replace the policy's call before it is made. The checkpoint
     is read and the task built once for all seeds; a run of another task is refused."""
     with opened_run(folder, env_name) as (spec, env, agent, _):
         return play_greedy(env, agent, spec.agent.max_calls, seeds, row, override)
@@ -119,7 +119,7 @@ def play_greedy(
         for call in range(max_calls):
             a, x = agent.act(obs, call, deterministic=True)
             if override is not None:
-                a, x = override(env, call, a, x)
+                a, x = override(env, obs, call, a, x)
             before = obs
             obs, r, done, info = env.step(a, x)
             rows.append(
@@ -147,6 +147,14 @@ def reset_state_parser(doc: str) -> argparse.ArgumentParser:
     ap.add_argument("run", type=Path)
     ap.add_argument("--seeds", type=int, nargs="+", default=RESET_SEEDS)
     return ap
+
+
+def emit(text: str, out: Path | None) -> int:
+    """Print a probe's markdown and write it to `out` as well, if given; exit status 0."""
+    print(text)
+    if out:
+        out.write_text(text)
+    return 0
 
 
 def has_checkpoint(run: Path) -> bool:

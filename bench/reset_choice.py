@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from probe_agent import greedy_episodes, greedy_q, has_checkpoint, reset_state_parser
+from probe_agent import emit, greedy_episodes, greedy_q, has_checkpoint, reset_state_parser
 
 from maple_cli import run_folder as rf
 from maple_cli.runner import saved_spec
@@ -148,11 +148,7 @@ def main(argv: list[str] | None = None) -> int:
     if not has_checkpoint(args.run):
         return 2
     names, gamma, rows = reset_rows(args.run, args.seeds)
-    text = render(args.run, names, gamma, rows, args.first)
-    print(text)
-    if args.out:
-        args.out.write_text(text)
-    return 0
+    return emit(render(args.run, names, gamma, rows, args.first), args.out)
 
 
 if __name__ == "__main__":

@@ -1077,3 +1077,58 @@ def test_readme_shows_the_committed_tables_report() -> None:
     table = "\n".join(lines[start:end])
     assert table.count("\n") >= 3
     assert table in (ROOT / "README.md").read_text(encoding="utf-8")
+
+
+def test_forced_call_replays_the_greedy_episode_with_one_call_replaced(tmp_path: Path) -> None:
+    """bench/forced_call.py on a real (short) Lift run: the forced episode makes the greedy
+    one's calls up to call c, the forced primitive at c; both returns are the discounted
+    per-call rewards from c (the greedy one recomputed here from its own episode); Q of
+    the pick and of the forced primitive are the twin critics' min at the state before c.
+    A misranking needs the forced call to return more and rank lower. An unknown primitive
+    and a folder without a checkpoint exit 2."""
+    import torch
+
+    sys.path.insert(0, str(ROOT / "bench"))
+    try:
+        import forced_call
+        import probe_agent
+    finally:
+        sys.path.pop(0)
+    assert forced_call.discounted([1.0, 2.0, 4.0], 0.5) == pytest.approx(3.0)
+    run = smoke_run("lift", tmp_path)
+    out = forced_call.forced_rows(run, "release", [0, 2], [500])
+    gamma = out["gamma"]
+
+    def row(env, agent, obs, a, x) -> dict:
+        o = torch.as_tensor(obs, dtype=torch.float32)[None]
+        with torch.no_grad():
+            mean, _ = agent._mean_log_std(agent.heads(o))
+        return {"q": probe_agent.greedy_q(agent, o, mean)[:, 0].tolist()}
+
+    greedy = probe_agent.greedy_episodes(run, "Lift", [500], row)[500]
+    assert [r["call"] for r in out["rows"]] == [0, 2]
+    for r in out["rows"]:
+        c, names = r["call"], out["names"]
+        assert r["calls_pick"] == [g["primitive"] for g in greedy]
+        assert r["calls_forced"][:c] == r["calls_pick"][:c] and r["calls_forced"][c] == "release"
+        want = sum(gamma**i * g["reward"] for i, g in enumerate(greedy[c:]))
+        assert r["g_pick"] == pytest.approx(want)
+        assert r["q_pick"] == pytest.approx(greedy[c]["q"][names.index(r["pick"])], rel=1e-5)
+        assert r["q_forced"] == pytest.approx(greedy[c]["q"][names.index("release")], rel=1e-5)
+    hand = [
+        {"seed": 1, "pick": "atomic", "q_pick": 5.0, "q_forced": 4.0, "g_pick": 1.0,
+         "g_forced": 2.0, "solved_pick": False, "solved_forced": True},
+        {"seed": 1, "pick": "grasp", "q_pick": 5.0, "q_forced": 6.0, "g_pick": 1.0,
+         "g_forced": 2.0, "solved_pick": False, "solved_forced": False},
+        {"seed": 2, "pick": "reach", "q_pick": 5.0, "q_forced": 4.0, "g_pick": 3.0,
+         "g_forced": 2.0, "solved_pick": True, "solved_forced": False},
+        {"seed": 3, "pick": "release", "q_pick": 5.0, "q_forced": 5.0, "g_pick": 3.0,
+         "g_forced": 3.0, "solved_pick": False, "solved_forced": False},
+    ]  # fmt: skip
+    s = forced_call.summary(hand, "release")  # the release row changes nothing: left out
+    assert s["states"] == 3 and s["failed"] == 1 and s["rescued"] == 1
+    assert s["forced_better"] == pytest.approx(2 / 3) and s["misranked"] == pytest.approx(1 / 3)
+    assert s["bias_pick"] == pytest.approx(4.0) and s["bias_forced"] == pytest.approx(2.0)
+    assert "misranked" in forced_call.render(run, "release", out)
+    assert forced_call.main([str(run), "--primitive", "relese"]) == 2
+    assert forced_call.main([str(tmp_path / "none"), "--primitive", "release"]) == 2
