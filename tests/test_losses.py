@@ -7,6 +7,7 @@ the batched implementation it checks.
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -144,7 +145,8 @@ def numpy_losses(agent, batch: dict, noise: dict, epoch: int) -> dict[str, float
         xr, lpr = _tanh_gauss(out, nz["next_eps"][r : r + 1], d, s.log_std_bounds, used(a2[r]))
         x2[r], lp2[r] = xr[0] * seen[a2[r]], lpr[0]
     oh2 = np.eye(k)[a2]
-    q_next = np.minimum(_target(agent, 0, next_obs, oh2, x2), _target(agent, 1, next_obs, oh2, x2))
+    n = agent.spec.n_critics  # every use takes the min over all n critics
+    q_next = np.min([_target(agent, e, next_obs, oh2, x2) for e in range(n)], axis=0)
     soft_v = q_next
     if s.backup_entropy:
         soft_v = soft_v - alpha_t * nlp[np.arange(B), a2] - alpha_p * lp2
@@ -153,8 +155,7 @@ def numpy_losses(agent, batch: dict, noise: dict, epoch: int) -> dict[str, float
         y = np.minimum(y, s.reward_scale * REWARD_MAX / (1 - s.gamma))
     oh = np.eye(k)[nb["action"]]
     x = nb["params"] * seen[nb["action"]]
-    q1 = _critic(agent, 0, obs, oh, x)
-    q2 = _critic(agent, 1, obs, oh, x)
+    qs = [_critic(agent, e, obs, oh, x) for e in range(n)]
 
     # policy: the exact expectation over primitives, x_j from head j (a fixed sketch: each
     # row's own primitive only, no task entropy)
@@ -171,7 +172,7 @@ def numpy_losses(agent, batch: dict, noise: dict, epoch: int) -> dict[str, float
         xj, lpj = _tanh_gauss(out, nz["eps"][hj], d, s.log_std_bounds, used(j))
         xj = xj * seen[j]
         ohj = np.eye(k)[np.full(B, j)]
-        qj = np.minimum(_critic(agent, 0, obs, ohj, xj), _critic(agent, 1, obs, ohj, xj))
+        qj = np.min([_critic(agent, e, obs, ohj, xj) for e in range(n)], axis=0)
         policy += pi[:, j] * (alpha_p * lpj + alpha_t * logp[:, j] - qj)
         ent_p += -pi[:, j] * lpj
         tgt_p_rows += pi[:, j] * tgt_p_of(j)
@@ -179,8 +180,8 @@ def numpy_losses(agent, batch: dict, noise: dict, epoch: int) -> dict[str, float
     has_task = k > 1 and not agent.fixed_sketch
     return {
         "task_logits_clamped": clamped_share(obs, nb["call_index"]) if has_task else 0.0,
-        "q1_loss": float(((q1 - y) ** 2).mean()),
-        "q2_loss": float(((q2 - y) ** 2).mean()),
+        "q1_loss": float(((qs[0] - y) ** 2).mean()),
+        "q2_loss": sum(float(((q - y) ** 2).mean()) for q in qs[1:]),  # n > 2: the others' sum
         "policy_loss": float(policy.mean()),
         "alpha_task_loss": (-agent.log_alpha_task.item() * (tgt_t - ent_t) if has_task else 0.0),
         "alpha_param_loss": -agent.log_alpha_param.item() * (tgt_p_rows.mean() - ent_p.mean()),
@@ -198,6 +199,7 @@ def _agent(
     mask_unused_params: bool = False,
     logits_clamp: float = 10.0,
     logits_clamp_mode: str = "absolute",
+    n_critics: int = 2,
 ):
     spec = AgentSpec(
         method=method, hidden_sizes=[5, 4], reward_scale=5.0, gamma=0.9, max_calls=4,
@@ -206,7 +208,7 @@ def _agent(
         sketch={"primitives": ["grasp", "reach"] if sketch else []},
         critic_layer_norm=critic_layer_norm, clip_target=clip_target,
         mask_unused_params=mask_unused_params, logits_clamp=logits_clamp,
-        logits_clamp_mode=logits_clamp_mode,
+        logits_clamp_mode=logits_clamp_mode, n_critics=n_critics,
     )  # fmt: skip
     agent = make_agent(
         OBS, param_dims, spec, device=torch.device("cpu"), seed=seed, reward_max=REWARD_MAX
@@ -288,6 +290,29 @@ def test_critic_options_match_numpy(
     """agent.critic_layer_norm and agent.clip_target against the numpy formulas."""
     agent = _agent(method, param_dims, critic_layer_norm=layer_norm, clip_target=clip)
     _assert_matches_numpy(agent, _batch(agent.k, agent.d), 5)
+
+
+@pytest.mark.parametrize(("method", "param_dims"), [("maple", [1, 2, 2]), ("flat", [2, 1, 2])])
+@pytest.mark.parametrize("n_critics", [3, 5])
+def test_more_critics_match_numpy(method: str, param_dims: list[int], n_critics: int) -> None:
+    """agent.n_critics: every critic fits the one target, and the target and the policy
+    take the min over all of them, lower than the first two's (the numpy reference takes
+    the min over n); a checkpoint restores all n."""
+    agent = _agent(method, param_dims, n_critics=n_critics)
+    batch = _batch(agent.k, agent.d)
+    got, _, noise = _assert_matches_numpy(agent, batch, 5)
+    q = agent.critic(batch["obs"], batch["action"], batch["params"]).detach()
+    assert q.shape == (n_critics, B)
+    saved = copy.deepcopy(agent.state_dict())
+    with torch.no_grad():  # the last critic (and its target) 50 lower: now it is the min
+        for net in (agent.critic, agent.target):
+            net.rest.biases[-1][-1] -= 50.0
+    low, _, _ = _assert_matches_numpy(agent, batch, 5)
+    assert low["policy_loss"] - got["policy_loss"] > 40.0  # the policy sees the min of all n
+    again = _agent(method, param_dims, seed=1, n_critics=n_critics)
+    again.load_state_dict(saved)
+    other = {key: v.item() for key, v in again.losses(batch, 5, noise).items()}
+    assert other == pytest.approx(got)
 
 
 @pytest.mark.parametrize(

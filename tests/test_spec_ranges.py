@@ -232,9 +232,9 @@ def test_network_params_match_the_agent() -> None:
 
     from maple_cli.agents.sac import Agent
 
-    for method in ("maple", "flat", "open_loop"):
+    for method, n in (("maple", 2), ("flat", 2), ("open_loop", 2), ("maple", 5)):
         for k in (1, 4):
-            agent_spec = AgentSpec(method=method, hidden_sizes=[16, 8], max_calls=7)
+            agent_spec = AgentSpec(method=method, hidden_sizes=[16, 8], max_calls=7, n_critics=n)
             agent = Agent(11, [3] * k, agent_spec, device=torch.device("cpu"), seed=0)
             nets = [n for n in (agent.task, agent.heads, agent.critic) if n is not None]
             trainable = sum(p.numel() for n in nets for p in n.parameters())

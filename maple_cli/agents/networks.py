@@ -110,8 +110,9 @@ class StackedMLP(nn.Module):
         return out
 
 
-class TwinCritic(nn.Module):
-    """Two critics Q_i(s, one-hot(a), x), stacked; the first layer is split by input part.
+class Critics(nn.Module):
+    """n critics Q_i(s, one-hot(a), x) (two: the paper's twins; agent.n_critics), stacked;
+    the first layer is split by input part. Every use takes their min.
 
     Splitting W1 = [W_s; W_a; W_x] lets `all_primitives` evaluate Q(s, a, x_a) for every
     primitive a at the cost of one s-projection per batch row: the one-hot part is a row of
@@ -130,49 +131,50 @@ class TwinCritic(nn.Module):
         gen: torch.Generator,
         layer_norm: bool = False,
         param_mask: torch.Tensor | None = None,
+        n: int = 2,
     ) -> None:
         super().__init__()
         h = hidden[0]
-        w1, b1 = torch.empty(2, obs_dim + k + d, h), torch.empty(2, 1, h)
+        w1, b1 = torch.empty(n, obs_dim + k + d, h), torch.empty(n, 1, h)
         _init_layer(w1, b1, None, gen)
-        self.obs_dim, self.k, self.d = obs_dim, k, d
+        self.obs_dim, self.k, self.d, self.n = obs_dim, k, d, n
         # not persistent: the checkpoint's shape stays the paper's; the spec rebuilds it
         self.register_buffer("param_mask", param_mask, persistent=False)
         self.w1 = nn.Parameter(w1)
         self.b1 = nn.Parameter(b1)
-        self.rest = StackedMLP(2, h, hidden[1:], 1, CRITIC_LAST_INIT, gen, layer_norm)
+        self.rest = StackedMLP(n, h, hidden[1:], 1, CRITIC_LAST_INIT, gen, layer_norm)
 
     def forward(
         self, obs: torch.Tensor, action: torch.Tensor, params: torch.Tensor
     ) -> torch.Tensor:
-        """Q of the batch's own (a, x): obs [B, O], action [B] int64, params [B, d] -> [2, B]."""
+        """Q of the batch's own (a, x): obs [B, O], action [B] int64, params [B, d] -> [n, B]."""
         onehot = F.one_hot(action, self.k).to(obs.dtype)
         if self.param_mask is not None:
             params = params * self.param_mask[action]
-        x = torch.cat([obs, onehot, params], dim=1).expand(2, -1, -1)
+        x = torch.cat([obs, onehot, params], dim=1).expand(self.n, -1, -1)
         h = self.rest.hidden(torch.baddbmm(self.b1, x, self.w1))
         return self.rest(h).squeeze(-1)
 
     def all_primitives(
         self, obs: torch.Tensor, params: torch.Tensor, frozen: bool = False
     ) -> torch.Tensor:
-        """Q(s, a, x_a) for every primitive a: obs [B, O], params [k or 1, B, d] -> [2, k, B].
+        """Q(s, a, x_a) for every primitive a: obs [B, O], params [k or 1, B, d] -> [n, k, B].
 
         params with a leading 1 (the flat baseline) is the same x for every primitive.
         """
         w1, b1 = (self.w1.detach(), self.b1.detach()) if frozen else (self.w1, self.b1)
-        o, k = self.obs_dim, self.k
+        o, k, n = self.obs_dim, self.k, self.n
         w_s, w_a, w_x = w1[:, :o], w1[:, o : o + k], w1[:, o + k :]
-        n, batch = params.shape[0], obs.shape[0]
-        hs = torch.baddbmm(b1, obs.expand(2, -1, -1), w_s)  # [2, B, H]
-        base = (hs.unsqueeze(1) + w_a.unsqueeze(2)).view(2, k * batch, -1)  # [2, k B, H]
-        if n == 1:  # one x for every primitive
+        batch = obs.shape[0]
+        hs = torch.baddbmm(b1, obs.expand(n, -1, -1), w_s)  # [n, B, H]
+        base = (hs.unsqueeze(1) + w_a.unsqueeze(2)).view(n, k * batch, -1)  # [n, k B, H]
+        if params.shape[0] == 1:  # one x for every primitive
             params = params.expand(k, -1, -1)
         if self.param_mask is not None:
             params = params * self.param_mask.unsqueeze(1)
-        x = params.reshape(1, k * batch, -1).expand(2, -1, -1)
+        x = params.reshape(1, k * batch, -1).expand(n, -1, -1)
         h = self.rest.hidden(torch.baddbmm(base, x, w_x))
-        return self.rest(h, frozen=frozen).view(2, k, batch)
+        return self.rest(h, frozen=frozen).view(n, k, batch)
 
 
 def tanh_gaussian(

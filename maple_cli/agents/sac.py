@@ -2,8 +2,9 @@
 
 Task policy pi_t(a|s): categorical over the k primitives. Parameter policy pi_p(x|s, a): one
 tanh-Gaussian head per primitive over the padded dimension d = max d_a. Twin critics
-Q(s, one-hot(a), x) with Polyak targets. The policy and temperature losses take the exact
-expectation over primitives (reference notes section 6):
+Q(s, one-hot(a), x) with Polyak targets (agent.n_critics: more of them, the min of all).
+The policy and temperature losses take the exact expectation over primitives (reference
+notes section 6):
 
     L_pi = mean_s sum_a pi_t(a|s) (alpha_p log pi_p(x_a|s,a) + alpha_t log pi_t(a|s)
                                    - min_i Q_i(s, a, x_a)),   x_a ~ pi_p(.|s, a)
@@ -38,7 +39,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from maple_cli.agents.networks import StackedMLP, TwinCritic, sample_categorical, tanh_gaussian
+from maple_cli.agents.networks import Critics, StackedMLP, sample_categorical, tanh_gaussian
 from maple_cli.spec.schema import AgentSpec
 
 
@@ -120,7 +121,7 @@ class Agent:
         self.heads = StackedMLP(n_heads, obs_dim, hidden, 2 * self.d, spec.init_w, init_gen)
         used = torch.arange(self.d) < torch.tensor(self.param_dims).unsqueeze(1)  # [k, d]
         mask = used.float() if spec.mask_unused_params else None
-        self.critic = TwinCritic(
+        self.critic = Critics(
             obs_dim,
             self.k,
             self.d,
@@ -128,6 +129,7 @@ class Agent:
             init_gen,
             layer_norm=spec.critic_layer_norm,
             param_mask=mask,
+            n=spec.n_critics,
         )
         self.target_max = math.inf
         """The critic target's ceiling (agent.clip_target; inf: no clip)."""
@@ -284,7 +286,7 @@ class Agent:
 
         y = self.critic_target(batch, noise)
 
-        q = self.critic(obs, action, params)  # [2, B]
+        q = self.critic(obs, action, params)  # [n, B]
         q_losses = (q - y).square().mean(1)
 
         mean, log_std = self._mean_log_std(self.heads(obs))  # [heads, B, d]
@@ -320,7 +322,7 @@ class Agent:
         alpha_p_loss = -(self.log_alpha_param * (tgt_p - ent_p)).sum()
         return {
             "q1_loss": q_losses[0],
-            "q2_loss": q_losses[1],
+            "q2_loss": q_losses[1:].sum(),  # with agent.n_critics > 2: the others' sum
             "policy_loss": policy_loss,
             "alpha_task_loss": alpha_t_loss,
             "alpha_param_loss": alpha_p_loss,

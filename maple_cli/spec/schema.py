@@ -388,6 +388,13 @@ class AgentSpec(Strict):
     ~17 and the bonus inflates Q to ~1000 per call; after the phase, gamma 0.99 and Polyak
     averaging need ~10^5 updates to wash that out, so a short budget's task policy ranks the
     primitives by the bonus's remnants (docs/cpu_budget.md)."""
+    n_critics: int = Field(2, ge=2, le=10)
+    """How many critics, each trained on the same target; the target, the policies and
+    every probe take their min (2: the paper's twins). Not in the paper above 2: the min
+    over more critics rates lower where they disagree, which is where a parameter head's
+    chosen parameters find a critic's errors (Lan et al. 2020, Maxmin Q-learning; Stack's
+    greedy picks sit above their returns, docs/cpu_budget.md round 50). Each critic adds
+    its share of the update's cost."""
     critic_layer_norm: bool = False
     """Layer normalisation (no learned scale or shift) of every hidden layer of the critics,
     before its ReLU. Not in the paper (off): it bounds how far Q extrapolates to actions the
@@ -643,7 +650,8 @@ def network_params(
 ) -> tuple[int, int]:
     """(trainable, target) parameter counts of the agent's networks for k primitives: the
     task policy (when k > 1; its input is the call one-hot for `open_loop`), the parameter
-    heads (k, or one shared for `flat`), the twin critics, and their target copies."""
+    heads (k, or one shared for `flat`), the critics (agent.n_critics), and their target
+    copies."""
     hidden = list(agent.hidden_sizes)
 
     def mlp(n_in: int, n_out: int) -> int:
@@ -653,7 +661,7 @@ def network_params(
     task_in = agent.max_calls if agent.method == "open_loop" else obs_dim
     heads = 1 if agent.method == "flat" else k
     task = mlp(task_in, k) if k > 1 else 0
-    critic = 2 * mlp(obs_dim + k + param_dim, 1)
+    critic = agent.n_critics * mlp(obs_dim + k + param_dim, 1)
     return task + heads * mlp(obs_dim, 2 * param_dim) + critic, critic
 
 
@@ -666,5 +674,6 @@ def network_bytes(agent: AgentSpec, k: int, obs_dim: int = 1, param_dim: int = 1
     the one rule for "can these networks be allocated"."""
     trainable, target = network_params(agent, k, obs_dim, param_dim)
     heads = 1 if agent.method == "flat" else k
-    rows = agent.batch_size * sum(agent.hidden_sizes) * (2 * k + heads + (1 if k > 1 else 0))
+    critics = agent.n_critics * k
+    rows = agent.batch_size * sum(agent.hidden_sizes) * (critics + heads + (1 if k > 1 else 0))
     return 4 * (4 * trainable + target + 2 * rows)
