@@ -10,7 +10,7 @@ call index c in `--calls` in which call c is replaced by `--primitive` (at its h
 greedy parameters) and the greedy policy goes on after it. Episodes are deterministic, so
 each forced one shares the greedy one's calls before c. Per (seed, c): the critic's Q at
 the state before call c for the greedy pick and for the forced primitive (the min of the
-twin critics at the heads' greedy parameters), and the discounted return (the agent's gamma
+critics at the heads' greedy parameters), and the discounted return (the agent's gamma
 per call, its per-call rewards) from call c to the episode's end for both episodes, with
 whether each solved the task. A misranking is a state where the forced call returns more
 than the greedy one while the critic ranks it below the greedy pick. Returns end at the
@@ -93,14 +93,15 @@ def forced_rows(folder: Path, primitive: str, calls: list[int], seeds: list[int]
 def summary(rows: list[dict], primitive: str) -> dict:
     """Medians of Q minus return for the pick and the forced call, the misrankings, and
     how many of the seeds the greedy policy fails one forced call solves (rescued)."""
+    failed = {r["seed"] for r in rows if not r["solved_pick"]}
+    rescued = {r["seed"] for r in rows if r["seed"] in failed and r["solved_forced"]}
     rows = [r for r in rows if r["pick"] != primitive]  # forcing the pick changes nothing
     if not rows:
         return {"states": 0}
     better = [r for r in rows if r["g_forced"] > r["g_pick"]]
-    failed = {r["seed"] for r in rows if not r["solved_pick"]}
     return {
         "failed": len(failed),
-        "rescued": len({r["seed"] for r in rows if r["seed"] in failed and r["solved_forced"]}),
+        "rescued": len(rescued),
         "states": len(rows),
         "bias_pick": float(np.median([r["q_pick"] - r["g_pick"] for r in rows])),
         "bias_forced": float(np.median([r["q_forced"] - r["g_forced"] for r in rows])),

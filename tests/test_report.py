@@ -1125,8 +1125,8 @@ def test_forced_call_replays_the_greedy_episode_with_one_call_replaced(tmp_path:
         {"seed": 3, "pick": "release", "q_pick": 5.0, "q_forced": 5.0, "g_pick": 3.0,
          "g_forced": 3.0, "solved_pick": False, "solved_forced": False},
     ]  # fmt: skip
-    s = forced_call.summary(hand, "release")  # the release row changes nothing: left out
-    assert s["states"] == 3 and s["failed"] == 1 and s["rescued"] == 1
+    s = forced_call.summary(hand, "release")  # a release row is no state to compare...
+    assert s["states"] == 3 and s["failed"] == 2 and s["rescued"] == 1  # ...but a failed seed
     assert s["forced_better"] == pytest.approx(2 / 3) and s["misranked"] == pytest.approx(1 / 3)
     assert s["bias_pick"] == pytest.approx(4.0) and s["bias_forced"] == pytest.approx(2.0)
     assert "misranked" in forced_call.render(run, "release", out)
