@@ -83,8 +83,9 @@ budgets:
     # seed 101 (round 44: every logit past the absolute clamp, no gradient), the relative
     # clamp removes that. Search seeds, mean success over epochs 25-125 (final): Stack 100
     # 20.5% (40%; box alone 27.1%, 20%), Stack 101 21.0% (30%; box alone 2.4%, 35%),
-    # PegInsertion 100 11.4% (45%, mask alone; before 0%, 0%), 101 2.4% (0%); Lift and
-    # Door 100% (no cost, round 48). Atomic is unaffected: one primitive, no padding.
+    # PegInsertion 100 11.4% (45%, mask alone; before 0%, 0%), 101 2.4% (0%); PickPlaceCan
+    # 101 35.7% (85%; before 23.8%, 70%; round 49); Lift and Door 100% (no cost, round 48).
+    # Atomic is unaffected: one primitive, no padding.
     overrides:
       agent:
         hidden_sizes: [256, 256]
