@@ -30,11 +30,12 @@ from maple_cli.envs.factory import build_env
 from maple_cli.runner import saved_spec
 
 
-def load_agent(folder: Path, env=None):
+def load_agent(folder: Path, env=None, spec=None):
     """(spec, agent, checkpoint state) of a run folder's last checkpoint, on the CPU. The
     agent gets the library's own parameter sizes (agent.mask_unused_params reads them):
-    from `env`, the run's task already built, or from one built and closed here."""
-    spec = saved_spec(folder / rf.SPEC_YAML)
+    from `env`, the run's task already built, or from one built and closed here. `spec`:
+    the run's saved spec when the caller has read it already."""
+    spec = spec if spec is not None else saved_spec(folder / rf.SPEC_YAML)
     state = rf.load_checkpoint(folder)
     if state is None:
         raise SystemExit(f"error: {folder}: no checkpoint; give a run folder with checkpoints/")
@@ -97,7 +98,7 @@ def opened_run(folder: Path, env_name: str | None = None) -> Iterator[tuple]:
         raise SystemExit(f"error: {folder}: a {spec.task.env} run; this probe is {env_name}'s")
     env = build_env(spec)
     try:
-        spec, agent, state = load_agent(folder, env)
+        spec, agent, state = load_agent(folder, env, spec)
         yield spec, env, agent, state
     finally:
         env.close()
