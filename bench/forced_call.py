@@ -30,7 +30,7 @@ import numpy as np
 import torch
 from probe_agent import (
     emit,
-    greedy_q,
+    greedy_q_at,
     has_checkpoint,
     opened_run,
     play_greedy,
@@ -55,10 +55,7 @@ def forced_rows(folder: Path, primitive: str, calls: list[int], seeds: list[int]
         forced, gamma = names.index(primitive), spec.agent.gamma
 
         def row(env, agent, obs, a, x) -> dict:
-            o = torch.as_tensor(obs, dtype=torch.float32)[None]
-            with torch.no_grad():
-                mean, _ = agent._mean_log_std(agent.heads(o))
-                return {"q": greedy_q(agent, o, mean)[:, 0].tolist(), "pick": int(a)}
+            return {"q": greedy_q_at(agent, obs), "pick": int(a)}
 
         def play(seed: int, at: int | None) -> list[dict]:
             def override(env, obs, call, a, x):

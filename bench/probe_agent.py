@@ -73,6 +73,15 @@ def greedy_q(agent, obs: torch.Tensor, mean: torch.Tensor) -> torch.Tensor:
     return agent.critic.all_primitives(obs, torch.tanh(mean), frozen=True).min(0).values
 
 
+def greedy_q_at(agent, obs: np.ndarray) -> list[float]:
+    """Q(s, k, tanh mean_k) per primitive at one observation: what the critic promises for
+    each primitive called with its head's greedy parameters."""
+    o = torch.as_tensor(obs, dtype=torch.float32)[None]
+    with torch.no_grad():
+        mean, _ = agent._mean_log_std(agent.heads(o))
+        return greedy_q(agent, o, mean)[:, 0].tolist()
+
+
 def greedy_episodes(
     folder: Path,
     env_name: str,

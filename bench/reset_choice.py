@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from probe_agent import emit, greedy_episodes, greedy_q, has_checkpoint, reset_state_parser
+from probe_agent import emit, greedy_episodes, greedy_q_at, has_checkpoint, reset_state_parser
 
 from maple_cli import run_folder as rf
 from maple_cli.runner import saved_spec
@@ -53,9 +53,7 @@ def reset_rows(folder: Path, seeds: list[int]) -> tuple[list[str], float, list[d
         o = torch.as_tensor(obs, dtype=torch.float32)[None]
         with torch.no_grad():
             pi = agent._task_logp(o, torch.zeros(1, dtype=torch.int64))[0].exp()[0]
-            mean, _ = agent._mean_log_std(agent.heads(o))
-            q = greedy_q(agent, o, mean)[:, 0]
-        return {"pi": pi.tolist(), "q": q.tolist(), "greedy": int(a), "obs": obs}
+        return {"pi": pi.tolist(), "q": greedy_q_at(agent, obs), "greedy": int(a), "obs": obs}
 
     episodes = greedy_episodes(folder, spec.task.env, seeds, row)
     rows = []

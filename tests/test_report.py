@@ -1086,7 +1086,6 @@ def test_forced_call_replays_the_greedy_episode_with_one_call_replaced(tmp_path:
     the pick and of the forced primitive are the twin critics' min at the state before c.
     A misranking needs the forced call to return more and rank lower. An unknown primitive
     and a folder without a checkpoint exit 2."""
-    import torch
 
     sys.path.insert(0, str(ROOT / "bench"))
     try:
@@ -1100,10 +1099,7 @@ def test_forced_call_replays_the_greedy_episode_with_one_call_replaced(tmp_path:
     gamma = out["gamma"]
 
     def row(env, agent, obs, a, x) -> dict:
-        o = torch.as_tensor(obs, dtype=torch.float32)[None]
-        with torch.no_grad():
-            mean, _ = agent._mean_log_std(agent.heads(o))
-        return {"q": probe_agent.greedy_q(agent, o, mean)[:, 0].tolist()}
+        return {"q": probe_agent.greedy_q_at(agent, obs)}
 
     greedy = probe_agent.greedy_episodes(run, "Lift", [500], row)[500]
     assert [r["call"] for r in out["rows"]] == [0, 2]
