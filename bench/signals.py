@@ -17,8 +17,10 @@ once more, by the task reward before the call and by period: which states the he
 its direction from, and what each sign of one entry (`--entry`, dy) did to the reward
 there (round 32); then every training and evaluation call by the stage before it, with
 each primitive's share (where the greedy policy stops), and with `--outcomes release`
-(Stack: `--stages 1.3 2.5 4.9`) the stages a primitive's calls ended in. A compact record
-without episode logs gives the first table only.
+(Stack: `--stages 1.3 2.5 4.9`) the stages a primitive's calls ended in, and with
+`--streaks R` (PegInsertion: 1.5) the runs of consecutive atomic calls after the phase that
+start from task reward >= R, by length (round 52). A compact record without episode logs
+gives the first table only.
 """
 
 from __future__ import annotations
@@ -278,6 +280,68 @@ def outcome_table(calls: list[dict], primitive: str, stages: list[float], phase:
     return out
 
 
+def streak_table(
+    calls: list[dict], names: tuple[str, ...], entry: str, start: float, phase: int
+) -> list[str]:
+    """Runs of consecutive atomic training calls after the phase that start with the task
+    reward at or above `start` (PegInsertion 1.5: the peg on the hole's axis), by length,
+    with the median of one entry summed over the run's calls, how many summed below -2,
+    and how many ended in task success. An insertion from the axis takes ~6 pushes in a
+    row (round 22), so the share of runs reaching 6 says how often the policy tries it."""
+    j = names.index(entry)
+    lengths: list[int] = []
+    sums: list[float] = []
+    solved = 0
+    run: list[dict] | None = None
+
+    def close() -> None:
+        nonlocal solved, run
+        if run:
+            lengths.append(len(run))
+            sums.append(sum(float(c["params"][j]) for c in run))
+            solved += any(c.get("task_success") for c in run)
+        run = None
+
+    before: dict[int, float] = {}
+    episode = None
+    for c in calls:
+        if c["episode"] != episode:
+            close()
+            episode = c["episode"]
+        r0 = before.get(c["episode"])
+        before[c["episode"]] = float(c["task_reward"])
+        if c["primitive"] != "atomic" or int(c.get("epoch", 0)) < phase:
+            close()
+        elif run is not None:
+            run.append(c)
+        elif r0 is not None and r0 >= start:
+            run = [c]
+    close()
+    if not lengths:
+        return [f"(no atomic training runs from task reward >= {start:g} after the phase)"]
+    n = np.asarray(lengths)
+    x = np.asarray(sums)
+    counts = [int((n == k).sum()) for k in range(1, 6)] + [int((n >= 6).sum())]
+    long = x[n >= 3]
+    return [
+        f"atomic runs after the phase from task reward >= {start:g}: how many of each length, "
+        f"the summed {entry} of runs of 3 or more",
+        "",
+        "| runs | 1 | 2 | 3 | 4 | 5 | >= 6 (share) | median summed "
+        f"{entry}, >= 3 | summed {entry} < -2 | solved |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+        f"| {len(n)} | "
+        + " | ".join(str(k) for k in counts[:5])
+        + f" | {counts[5]} ({100 * counts[5] / len(n):.0f}%) | "
+        + (
+            f"{np.median(long):+.2f} | {int((long < -2).sum())} of {len(long)}"
+            if len(long)
+            else "- | -"
+        )
+        + f" | {solved} |",
+    ]
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("runs", type=Path, nargs="+", help="run folders")
@@ -292,6 +356,13 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("--entry", default="dy", help="the atomic entry --stages reads (dy)")
     ap.add_argument(
+        "--streaks",
+        type=float,
+        metavar="R",
+        help="with --stages: add the runs of consecutive atomic calls after the phase that "
+        "start from task reward >= R (PegInsertion: 1.5, the peg on the axis)",
+    )
+    ap.add_argument(
         "--outcomes",
         nargs="+",
         default=[],
@@ -300,9 +371,9 @@ def main(argv: list[str] | None = None) -> int:
         "before them (Stack: release; stages 1.3 2.5 4.9)",
     )
     args = ap.parse_args(argv)
-    if args.outcomes and not args.stages:
-        print("error: --outcomes needs --stages (the task-reward edges of the stages)",
-              file=sys.stderr)  # fmt: skip
+    if (args.outcomes or args.streaks is not None) and not args.stages:
+        print("error: --outcomes and --streaks need --stages (the task-reward edges of the "
+              "stages)", file=sys.stderr)  # fmt: skip
         return 2
     text: list[str] = []
     for run in args.runs:
@@ -331,6 +402,8 @@ def main(argv: list[str] | None = None) -> int:
             text += [*choice_table(evals, args.stages, phase, "evaluation"), ""]
             for prim in args.outcomes:
                 text += [*outcome_table(calls, prim, args.stages, phase), ""]
+            if args.streaks is not None:
+                text += [*streak_table(calls, names, args.entry, args.streaks, phase), ""]
         final = run / "final.json"
         if final.is_file():
             f = json.loads(final.read_text())

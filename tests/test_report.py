@@ -613,13 +613,38 @@ def test_signals_tables_from_a_real_run(tmp_path: Path) -> None:
     assert signals.outcome_table(rel, "grasp", [0.5], phase=2) == [
         "(no grasp training calls after a first call logged)"
     ]
+
+    # atomic runs from reward >= 0.5 after the phase (epoch >= 2): episode 5 starts one at
+    # 0.6 (dy -1, -1.5: length 2, solved on its second call); episode 6's run of three
+    # (dy -1 each) is cut by a reach, then starts again for one call; the phase's calls
+    # and a run from below 0.5 do not count
+    def step(ep: int, prim: str, dy: float, r: float, ok: bool = False) -> dict:
+        return {**call(ep, 5, prim, dy, r), "task_success": ok}
+
+    streak = [step(5, "reach", 0, 0.6), step(5, "atomic", -1, 0.7),
+              step(5, "atomic", -1.5, 1.0, True), step(6, "reach", 0, 0.8),
+              step(6, "atomic", -1, 0.8), step(6, "atomic", -1, 0.8),
+              step(6, "atomic", -1, 0.8), step(6, "reach", 0, 0.8),
+              step(6, "atomic", 0.5, 0.8), step(7, "reach", 0, 0.1),
+              step(7, "atomic", -1, 0.1), call(1, 0, "grasp", 0, 0.9),
+              call(1, 0, "atomic", -1, 0.9)]  # fmt: skip
+    runs = signals.streak_table(streak, ("dx", "dy", "dz"), "dy", 0.5, phase=2)
+    assert runs[4] == "| 3 | 1 | 1 | 1 | 0 | 0 | 0 (0%) | -3.00 | 1 of 1 | 1 |"
+    assert signals.streak_table(streak[:1], ("dx", "dy"), "dy", 0.5, phase=2) == [
+        "(no atomic training runs from task reward >= 0.5 after the phase)"
+    ]
     real = tmp_path / "stages.md"
-    argv = [str(run), "--stages", "0.5", "--outcomes", "release", "--out", str(real)]
+    argv = [str(run), "--stages", "0.5", "--outcomes", "release", "--streaks", "0.5"]
+    argv += ["--out", str(real)]
     assert signals.main(argv) == 0
     text = real.read_text()
     assert "| epochs | reward < 0.5 | reward >= 0.5 |" in text
     assert "evaluation calls by period" in text and "release calls by period" in text
+    assert "atomic runs after the phase from task reward >= 0.5" in text or (
+        "(no atomic training runs from task reward >= 0.5 after the phase)" in text
+    )
     assert signals.main([str(run), "--outcomes", "release"]) == 2  # needs --stages
+    assert signals.main([str(run), "--streaks", "1.5"]) == 2  # needs --stages
     assert signals.main([str(run), "--stages", "0.5", "--entry", "yaw9"]) == 2
     assert signals.main([str(tmp_path / "nowhere")]) == 2
 
