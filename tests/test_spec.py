@@ -337,6 +337,78 @@ def test_a_budgets_per_baseline_entry_is_checked(tmp_path: Path) -> None:
         assert yaml.safe_load(result.stdout)["agent"]["gamma"] == gamma
 
 
+OWN_BUDGET = """budgets:
+  b:
+    description: this task needs more epochs under b
+    overrides: {train: {epochs: 7}}
+    baselines:
+      atomic: {agent: {gamma: 0.5}}
+"""
+
+
+def test_a_spec_s_own_budget_entry_applies_after_the_budget(tmp_path: Path) -> None:
+    """A task's own `budgets: {B: ...}` changes budget B for that task alone: applied after
+    budgets.yaml's entry (its baselines map too), inherited by a spec that extends it, and
+    --set still has the last word; other budgets and other tasks are left as they are."""
+    (tmp_path / "budgets.yaml").write_text(
+        "budgets:\n  b:\n    overrides: {train: {epochs: 3, warmup_steps: 11}}\n"
+        "  c:\n    overrides: {train: {epochs: 4}}\n"
+    )
+    (tmp_path / "task.yaml").write_text(LIFT.replace("{root}", str(ROOT)) + OWN_BUDGET)
+    (tmp_path / "child.yaml").write_text("extends: task.yaml\nname: child\n")
+    (tmp_path / "plain.yaml").write_text(LIFT.replace("{root}", str(ROOT)))
+    task, child, plain = (tmp_path / f"{n}.yaml" for n in ("task", "child", "plain"))
+    for path in (task, child):
+        spec = load_spec(path, "maple", "b")
+        assert (spec.train.epochs, spec.train.warmup_steps) == (7, 11)
+        assert spec.agent.gamma == load_spec(path).agent.gamma  # maple: no entry
+        assert load_spec(path, "atomic", "b").agent.gamma == 0.5
+        assert load_spec(path, "maple", "c").train.epochs == 4
+        assert load_spec(path, "maple", "b", ["train.epochs=9"]).train.epochs == 9
+    assert load_spec(plain, "maple", "b").train.epochs == 3
+    shown = yaml.safe_load(maple("spec", "show", str(task), "--budget", "b").stdout)
+    assert shown["train"]["epochs"] == 7 and "budgets" not in shown
+    result = maple("validate", str(task), str(child))
+    assert result.returncode == 0 and result.stdout.count(": OK (spec)") == 2, result.stdout
+
+
+@pytest.mark.parametrize(
+    ("entry", "pattern"),
+    [
+        (
+            OWN_BUDGET.replace("  b:", "  bb:"),
+            r"task\.yaml:3:3: budgets\.bb: unknown budget \(known in .*budgets\.yaml: b\); fix",
+        ),
+        (
+            OWN_BUDGET.replace("atomic:", "atomc:"),
+            r"task\.yaml:7:7: budgets\.b\.baselines\.atomc: unknown baseline \(known: atomic,",
+        ),
+        (
+            OWN_BUDGET.replace("epochs: 7", "epochs: -7"),
+            r"task\.yaml:\d+:\d+: train\.epochs: Input should be greater than",
+        ),
+        (
+            OWN_BUDGET.replace("overrides:", "overides:"),
+            r"task\.yaml:5:5: budgets\.b\.overides: unknown key",
+        ),
+    ],
+    ids=["unknown_budget", "unknown_baseline", "bad_value", "unknown_key"],
+)
+def test_a_spec_s_own_budget_entry_is_checked(tmp_path: Path, entry: str, pattern: str) -> None:
+    """A broken own-budget entry is one located line, exit 2, from `maple validate` (which
+    merges every entry) and from a run's resolution under that budget."""
+    import re
+
+    (tmp_path / "budgets.yaml").write_text("budgets:\n  b:\n    overrides: {}\n")
+    task = tmp_path / "task.yaml"
+    task.write_text(LIFT.replace("{root}", str(ROOT)) + entry)
+    for args in (["validate", str(task)], ["spec", "show", str(task), "--budget", "b"]):
+        result = maple(*args)
+        out = result.stdout + result.stderr
+        assert result.returncode == 2 and "Traceback" not in out, out
+        assert re.search(pattern, out), out
+
+
 def test_spec_show_non_atomic_and_bad_set() -> None:
     result = maple("spec", "show", "specs/peg_insertion.yaml", "--baseline", "non_atomic")
     assert result.returncode == 0, result.stderr

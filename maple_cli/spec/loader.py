@@ -9,6 +9,8 @@ lists and scalars replace):
 2. the baseline's `overrides` from `baselines.yaml`;
 3. the budget's `overrides` from `budgets.yaml`, then its `baselines:` overrides for this
    baseline (a per-call setting such as agent.gamma can differ between MAPLE and Atomic);
+   then the same two from the spec's own `budgets:` entry of that name, if it has one (a
+   task's deviation from a budget, kept with the task and inherited through `extends:`);
 4. `--set dotted.key=VALUE` arguments, VALUE parsed as a YAML scalar or flow value.
 
 `baselines.yaml` and `budgets.yaml` are looked up beside the spec, then in the shipped
@@ -183,6 +185,35 @@ def _check_budget_baselines(budgets: Located, file: Path, baselines: Located) ->
         raise SpecError(errors)
 
 
+def _own_budgets(located: Located, path: Path) -> Located:
+    """Take a spec's own `budgets:` section out of its data (it is not a field of the
+    experiment: it says how a named budget of budgets.yaml changes for this task) and check
+    its shape, that of a budgets file; {} if the spec has none."""
+    data = located.data.pop("budgets", None)
+    marks = {m: v for m, v in located.marks.items() if m[:1] == ("budgets",)}
+    for m in marks:
+        del located.marks[m]
+    own = Located({} if data is None else {"budgets": data}, marks)
+    if data is not None:
+        _validate(BudgetsFile, own, str(path))
+    return own
+
+
+def _check_own_budgets(own: Located, path: Path, budgets: Located, file: Path) -> None:
+    """A spec's own budget entry must name a budget of budgets.yaml: a typo would apply
+    nothing (and --budget with that name would fail far from the typo)."""
+    known = budgets.data.get("budgets") or {}
+    errors = [
+        f"{own.marks.get(('budgets', name), Mark(str(path), 1, 1))}: budgets.{name}: unknown "
+        f"budget (known in {file}: {', '.join(sorted(known))}); fix the name or add the "
+        "budget there"
+        for name in own.data.get("budgets") or {}
+        if name not in known
+    ]
+    if errors:
+        raise SpecError(errors)
+
+
 def read_sidecar(path: Path, section: str) -> Located:
     """A baselines.yaml / budgets.yaml, read and checked against its schema first, so that a
     malformed one is a located SpecError rather than a crash while merging."""
@@ -264,15 +295,25 @@ def resolve_spec(
         )
     located.data.setdefault("name", path.stem)
     located.marks.setdefault(("name",), Mark(str(path), 1, 1))
+    own = _own_budgets(located, path)
     baselines_file = find_sidecar(path, "baselines.yaml")
     baselines = read_sidecar(baselines_file, "baselines")
     located = merge(located, _nested(baselines, baseline, "baselines", baselines_file))
-    if budget is not None:
+    if budget is not None or own.data:
         budgets_file = find_sidecar(path, "budgets.yaml")
         budgets = read_sidecar(budgets_file, "budgets")
         _check_budget_baselines(budgets, budgets_file, baselines)
-        for key in (("overrides",), ("baselines", baseline)):
-            located = merge(located, _nested(budgets, budget, "budgets", budgets_file, key))
+        _check_own_budgets(own, path, budgets, budgets_file)
+        _check_budget_baselines(own, path, baselines)
+    if budget is not None:
+        # the budget, then the task's own entry for it: the task's deviation has the last
+        # word over the budget, as --set has over both
+        sources = [(budgets, budgets_file)]
+        if budget in (own.data.get("budgets") or {}):
+            sources.append((own, path))
+        for source, file in sources:
+            for key in (("overrides",), ("baselines", baseline)):
+                located = merge(located, _nested(source, budget, "budgets", file, key))
     located.data["baseline"] = baseline
     located = merge(located, _overrides_from_set(overrides))
     _absolute_library_dirs(located)
@@ -455,7 +496,7 @@ def validate_file(path: str | Path) -> str:
         load_primitive(path)
         return "primitive"
     for section, model in (("baselines", BaselinesFile), ("budgets", BudgetsFile)):
-        if section in data:
+        if section in data and not {"task", "extends"} & data.keys():  # a spec may have budgets
             _validate(model, located, str(path))
             errors = []
             for name, entry in (data[section] or {}).items():
@@ -483,9 +524,12 @@ def validate_file(path: str | Path) -> str:
     resolved = _resolve_extends(path)
     if resolved.data.get("abstract"):
         resolved.data.pop("abstract")
+        _own_budgets(resolved, path)
         probe = merge(Located(copy.deepcopy(_PROBE), {}), resolved)
         _validate(ExperimentSpec, probe, str(path))
         return "defaults"
-    load_spec(path)  # merges (and so checks) the baselines file
+    load_spec(path)  # merges (and so checks) the baselines file and the spec's own budgets
     read_sidecar(find_sidecar(path, "budgets.yaml"), "budgets")  # `maple run` merges it too
+    for name in resolved.data.get("budgets") or {}:
+        load_spec(path, budget=name)  # each of the spec's own budget entries, merged
     return "spec"
