@@ -11,3 +11,17 @@ affordances:
     reach: {keypoints: [{object: hole, offset: [0.0, 0.30, 0.0]}]}
 agent:
   task_entropy_factor: 0.375
+budgets:
+  cpu:
+    description: >-
+      PegInsertion keeps its own task-entropy target (0.375 log k, the original's, where the
+      cpu budget sets 0.75) and runs 300k atomic steps, the issue's cap, at the paper's 1
+      gradient step per 3 atomic steps: the same 97.5k updates as the budget's 130 epochs,
+      so about the same time (the updates are most of it). Why: every run that learned the
+      task found its first insertion late (88k-155k steps, or at 195k: round 52), and at
+      200k most seeds had not (docs/cpu_budget.md rounds 30, 42, 52, 55). Search seed 101:
+      0% at 200k under cpu (round 46), 35% with 0.375 alone (round 52), with both
+      changes 80-90% from 158k (round 55).
+    overrides:
+      agent: {task_entropy_factor: 0.375}
+      train: {epochs: 195, train_steps_per_epoch: 500}
