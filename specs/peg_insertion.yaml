@@ -21,8 +21,8 @@ budgets:
       task found its first insertion late (88k-155k steps, or at 195k: round 52), and at
       200k most seeds had not (docs/cpu_budget.md rounds 30, 42, 52, 55). Search seed 101:
       0% at 200k under cpu (round 46), 35% with 0.375 alone (round 52), with both
-      changes 100% final, 80-100% from 158k (round 55); seed 100 20%. Table seeds 0-1
-      under it: 100%, 95% (both 0% under cpu's 130 epochs).
+      changes 100% final, 80-100% from 158k (round 55); seed 100 20%. Table seeds 0-2
+      under it: 100%, 95%, 80% (seeds 0-1: 0%, 0% under cpu's 130 epochs).
     overrides:
       agent: {task_entropy_factor: 0.375}
       train: {epochs: 195, train_steps_per_epoch: 500}
