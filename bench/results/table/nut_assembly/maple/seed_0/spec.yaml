@@ -158,10 +158,10 @@ agent:
   init_w: 0.001
   max_calls: 150
 train:
-  epochs: 130
+  epochs: 195
   warmup_steps: 3000
   expl_steps_per_epoch: 1500
-  train_steps_per_epoch: 750
+  train_steps_per_epoch: 500
   checkpoint_every: 5
   demos:
     episodes: 0
