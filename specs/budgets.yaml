@@ -70,7 +70,8 @@ budgets:
       2026-12-24 ran without the two options; their spec.yaml says so). A task may change
       this budget in its own spec (`budgets: cpu:`): PegInsertion does (300k steps at 1
       update per 3, its own task-entropy target; round 55), NutAssemblyRound too (the
-      same steps; rounds 56-59).
+      same steps; rounds 56-59), and Stack (the same steps, a 2 cm reach box, 0.9 per
+      call; rounds 60-64).
     # Why backup_entropy false: holding the task entropy near its maximum in the phase takes
     # alpha_task ~17, the bonus then inflates Q to ~1000 per call, and washing that out
     # after the phase takes ~140k updates at gamma 0.99 and tau 5e-3: the task policy
