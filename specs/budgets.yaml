@@ -1,6 +1,7 @@
 # Named training budgets, applied after the baseline's overrides: `maple run SPEC --budget B`.
 # A budget's `baselines:` map gives overrides for one baseline only, applied after its
-# `overrides` (schema: maple_cli/spec/schema.py BudgetSpec).
+# `overrides` and after a task's own `budgets:` overrides (general before specific;
+# docs/training.md, Budgets; schema: maple_cli/spec/schema.py BudgetSpec).
 # paper: the spec's own settings (the paper's). quick: what `maple run specs/lift.yaml` uses.
 budgets:
   smoke:

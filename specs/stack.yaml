@@ -13,7 +13,7 @@ budgets:
       Stack labels a reach "near cube B" within a 2 cm x 2 cm x 6 cm box around it (the
       reach group's affordance threshold; beyond the paper's per-task thresholds, whose
       reach box is wider), discounts 0.9 per call where the budget says 0.95 (Atomic and
-      DAC keep 0.99 per atomic step), and runs 300k atomic steps at 1 gradient step per 3
+      DAC keep the budget's 0.99 per atomic step), and runs 300k atomic steps at 1 gradient step per 3
       (195 epochs of 500 updates), as PegInsertion and NutAssemblyRound do. Why: under cpu
       the greedy policy held cube A over cube B and never released (release in 0-1% of its
       held-stage calls while the training policy's releases stacked 71-86% of the time);
@@ -26,6 +26,3 @@ budgets:
       affordances: {groups: {reach: {threshold: [0.02, 0.02, 0.06]}}}
       agent: {gamma: 0.9}
       train: {epochs: 195, train_steps_per_epoch: 500}
-    baselines:
-      atomic: {agent: {gamma: 0.99}}
-      dac: {agent: {gamma: 0.99}}

@@ -348,8 +348,9 @@ OWN_BUDGET = """budgets:
 
 def test_a_spec_s_own_budget_entry_applies_after_the_budget(tmp_path: Path) -> None:
     """A task's own `budgets: {B: ...}` changes budget B for that task alone: applied after
-    budgets.yaml's entry (its baselines map too), inherited by a spec that extends it, and
-    --set still has the last word; other budgets and other tasks are left as they are."""
+    budgets.yaml's entry at each level (overrides, baselines map), inherited by a spec that
+    extends it, and --set still has the last word; other budgets and other tasks are left
+    as they are."""
     (tmp_path / "budgets.yaml").write_text(
         "budgets:\n  b:\n    overrides: {train: {epochs: 3, warmup_steps: 11}}\n"
         "  c:\n    overrides: {train: {epochs: 4}}\n"
@@ -370,6 +371,43 @@ def test_a_spec_s_own_budget_entry_applies_after_the_budget(tmp_path: Path) -> N
     assert shown["train"]["epochs"] == 7 and "budgets" not in shown
     result = maple("validate", str(task), str(child))
     assert result.returncode == 0 and result.stdout.count(": OK (spec)") == 2, result.stdout
+
+
+@pytest.mark.parametrize(
+    ("task_entry", "baseline", "gamma"),
+    [
+        ("", "maple", 0.95),
+        ("", "atomic", 0.99),
+        ("    overrides: {agent: {gamma: 0.9}}\n", "maple", 0.9),
+        ("    overrides: {agent: {gamma: 0.9}}\n", "atomic", 0.99),
+        ("    baselines: {atomic: {agent: {gamma: 0.5}}}\n", "atomic", 0.5),
+        ("    baselines: {maple: {agent: {gamma: 0.5}}}\n", "atomic", 0.99),
+    ],
+    ids=["budget", "budget_baseline", "task", "task_then_baseline", "task_baseline", "other"],
+)
+def test_budget_layers_merge_general_before_specific(
+    tmp_path: Path, task_entry: str, baseline: str, gamma: float
+) -> None:
+    """Budget overrides, then the task's, then the budget's per-baseline entry, then the
+    task's: a task's change for every baseline (a per-call gamma) cannot undo a
+    baseline's own value (Atomic's per-step gamma), while the task's per-baseline entry
+    still wins over the budget's, and --set over all."""
+    (tmp_path / "budgets.yaml").write_text(
+        "budgets:\n  b:\n    overrides: {agent: {gamma: 0.95}}\n"
+        "    baselines: {atomic: {agent: {gamma: 0.99}}}\n"
+    )
+    own = f"budgets:\n  b:\n    description: test\n{task_entry}" if task_entry else ""
+    (tmp_path / "task.yaml").write_text(LIFT.replace("{root}", str(ROOT)) + own)
+    assert load_spec(tmp_path / "task.yaml", baseline, "b").agent.gamma == gamma
+    forced = load_spec(tmp_path / "task.yaml", baseline, "b", ["agent.gamma=0.7"])
+    assert forced.agent.gamma == 0.7
+
+
+@pytest.mark.parametrize(("baseline", "gamma"), [("maple", 0.9), ("atomic", 0.99)])
+def test_stack_s_per_call_gamma_leaves_atomic_s_per_step_gamma(baseline: str, gamma: float) -> None:
+    """specs/stack.yaml's cpu entry sets gamma 0.9 for every baseline and names no
+    baseline: Atomic keeps the budget's 0.99 per atomic step by the layer order alone."""
+    assert load_spec(ROOT / "specs/stack.yaml", baseline, "cpu").agent.gamma == gamma
 
 
 @pytest.mark.parametrize(

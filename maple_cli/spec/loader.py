@@ -306,13 +306,15 @@ def resolve_spec(
         _check_own_budgets(own, path, budgets, budgets_file)
         _check_budget_baselines(own, path, baselines)
     if budget is not None:
-        # the budget, then the task's own entry for it: the task's deviation has the last
-        # word over the budget, as --set has over both
+        # general before specific: the budget's overrides, the task's own, then the
+        # budget's per-baseline ones and the task's; so a task's change (a per-call gamma)
+        # cannot undo a baseline's (Atomic's per-step 0.99), and among layers alike the
+        # task's deviation has the last word over the budget, as --set has over all
         sources = [(budgets, budgets_file)]
         if budget in (own.data.get("budgets") or {}):
             sources.append((own, path))
-        for source, file in sources:
-            for key in (("overrides",), ("baselines", baseline)):
+        for key in (("overrides",), ("baselines", baseline)):
+            for source, file in sources:
                 located = merge(located, _nested(source, budget, "budgets", file, key))
     located.data["baseline"] = baseline
     located = merge(located, _overrides_from_set(overrides))
