@@ -823,18 +823,21 @@ def test_bellman_residual_and_padding_bonus_on_real_runs(tmp_path: Path) -> None
         assert tool.main([str(tmp_path / "none")]) == 2
 
 
-def test_agent_peg_and_door_probes_on_real_runs(tmp_path: Path) -> None:
+def test_agent_peg_door_and_cleanup_probes_on_real_runs(tmp_path: Path) -> None:
     """bench/probe_agent.py and bench/peg_alignment.py on a real (short) PegInsertion run:
     a row per primitive with a positive noise per parameter dimension; with --push-after 0
     every call is the straight push (dy -1, gripper closed), so the critic's Q of the call
     made is Q(push); with --fix the named entries of every atomic call are the given values.
     bench/door_latch.py on a real Door run: the hinge it reads is the one robosuite's
-    success test reads (open past 0.3 rad). A run of another task is refused by both. The
-    probe's raw task logits: past the clamp where the checkpoint's bias puts them."""
+    success test reads (open past 0.3 rad). bench/cleanup_legs.py on a real Cleanup run:
+    success exactly when both legs it reads hold (spam in the bin, jello at the corner). A
+    run of another task is refused by each. The probe's raw task logits: past the clamp
+    where the checkpoint's bias puts them."""
     from maple_cli import run_folder as rf
 
     sys.path.insert(0, str(ROOT / "bench"))
     try:
+        import cleanup_legs
         import door_latch
         import peg_alignment
         import probe_agent
@@ -871,6 +874,17 @@ def test_agent_peg_and_door_probes_on_real_runs(tmp_path: Path) -> None:
         assert door_latch.summary(rows).startswith(f"{len(rows)} calls")
     with pytest.raises(SystemExit, match="Door's"):
         door_latch.traces(lift, [7])
+    cleanup = cleanup_legs.traces(smoke_run("cleanup", tmp_path), [7, 8])
+    assert sorted(cleanup) == [7, 8] and all(cleanup.values())
+    near = cleanup_legs.JELLO_SUCCESS_DIST
+    for rows in cleanup.values():
+        assert all(r["success"] == (r["in_bin"] and r["jello"] < near) for r in rows)
+        assert all(0.7 < r["spam_z"] < 1.5 and 0 <= r["jello"] < 1.5 for r in rows)
+        assert all(r["in_bin"] <= (r["spam_to_bin"] < 0.2) for r in rows)
+        assert cleanup_legs.summary(rows).startswith(f"{len(rows)} calls")
+    assert cleanup_legs.legs(cleanup).startswith("at the end of 2 episodes: spam in the bin")
+    with pytest.raises(SystemExit, match="Cleanup's"):
+        cleanup_legs.traces(lift, [7])
 
 
 def test_stack_grasp_probe_on_a_real_run(tmp_path: Path) -> None:
