@@ -17,12 +17,11 @@ integers are not among them).
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 import numpy as np
 import torch
-from probe_agent import greedy_episodes
+from probe_agent import call_table, greedy_episodes, trace_parser
 
 from maple_cli.envs.cleanup import JELLO_SUCCESS_DIST
 
@@ -74,28 +73,19 @@ def legs(episodes: dict[int, list[dict]]) -> str:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("run", type=Path)
-    ap.add_argument("--seeds", type=int, nargs="+", default=[7])
-    ap.add_argument("--every", type=int, default=1, help="print every N-th call (and the last)")
-    args = ap.parse_args()
+    args = trace_parser(__doc__).parse_args()
     torch.set_num_threads(1)
+    columns = {
+        "grasped": lambda r: "yes" if r["grasped"] else "no",
+        "spam z": lambda r: f"{r['spam_z']:.3f}",
+        "to bin (cm)": lambda r: f"{r['spam_to_bin'] * 100:.1f}",
+        "in bin": lambda r: "yes" if r["in_bin"] else "no",
+        "jello to corner (cm)": lambda r: f"{r['jello'] * 100:.1f}",
+    }
     episodes = traces(args.run, args.seeds)
     for seed, rows in episodes.items():
         print(f"### seed {seed}: {summary(rows)}\n")
-        print("| call | primitive | params | reward | grasped | spam z | to bin (cm) | in bin |"
-              " jello to corner (cm) |")  # fmt: skip
-        print("|---|---|---|---|---|---|---|---|---|")
-        shown = sorted(set(range(0, len(rows), max(args.every, 1))) | {len(rows) - 1})
-        for i in shown:
-            r = rows[i]
-            print(
-                f"| {i} | {r['primitive']} | {r['params']} | {r['reward']:.2f} |"
-                f" {'yes' if r['grasped'] else 'no'} | {r['spam_z']:.3f} |"
-                f" {r['spam_to_bin'] * 100:.1f} | {'yes' if r['in_bin'] else 'no'} |"
-                f" {r['jello'] * 100:.1f} |"
-            )
-        print()
+        print(call_table(rows, columns, args.every) + "\n")
     print(legs(episodes))
 
 

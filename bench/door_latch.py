@@ -16,12 +16,11 @@ Door run folder with a checkpoint works. Give seeds outside the run's evaluation
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 import numpy as np
 import torch
-from probe_agent import greedy_episodes
+from probe_agent import call_table, greedy_episodes, trace_parser
 
 
 def traces(folder: Path, seeds: list[int]) -> dict[int, list[dict]]:
@@ -53,24 +52,16 @@ def summary(rows: list[dict]) -> str:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("run", type=Path)
-    ap.add_argument("--seeds", type=int, nargs="+", default=[7])
-    ap.add_argument("--every", type=int, default=1, help="print every N-th call (and the last)")
-    args = ap.parse_args()
+    args = trace_parser(__doc__).parse_args()
     torch.set_num_threads(1)
+    columns = {
+        "latch": lambda r: f"{r['latch']:+.2f}",
+        "hinge": lambda r: f"{r['hinge']:+.3f}",
+        "to handle (cm)": lambda r: f"{r['dist'] * 100:.1f}",
+    }
     for seed, rows in traces(args.run, args.seeds).items():
         print(f"### seed {seed}: {summary(rows)}\n")
-        print("| call | primitive | params | reward | latch | hinge | to handle (cm) |")
-        print("|---|---|---|---|---|---|---|")
-        shown = sorted(set(range(0, len(rows), max(args.every, 1))) | {len(rows) - 1})
-        for i in shown:
-            row = rows[i]
-            print(
-                f"| {i} | {row['primitive']} | {row['params']} | {row['reward']:.2f} | "
-                f"{row['latch']:+.2f} | {row['hinge']:+.3f} | {row['dist'] * 100:.1f} |"
-            )
-        print()
+        print(call_table(rows, columns, args.every) + "\n")
 
 
 if __name__ == "__main__":

@@ -159,6 +159,29 @@ def reset_state_parser(doc: str) -> argparse.ArgumentParser:
     return ap
 
 
+def trace_parser(doc: str) -> argparse.ArgumentParser:
+    """The shared command line of the call-by-call trace probes (bench/door_latch.py,
+    bench/cleanup_legs.py): RUN, --seeds (default 7) and --every."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    ap.add_argument("run", type=Path)
+    ap.add_argument("--seeds", type=int, nargs="+", default=[7])
+    ap.add_argument("--every", type=int, default=1, help="print every N-th call (and the last)")
+    return ap
+
+
+def call_table(rows: list[dict], columns: dict[str, Callable[[dict], str]], every: int = 1) -> str:
+    """A greedy episode's rows (`greedy_episodes`) as a markdown table: call, primitive,
+    params, reward, then one column per `columns` entry (header: cell of a row); every
+    `every`-th call and the last."""
+    head = ["call", "primitive", "params", "reward", *columns]
+    lines = ["| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
+    for i in sorted(set(range(0, len(rows), max(every, 1))) | {len(rows) - 1}):
+        r = rows[i]
+        cells = [str(i), r["primitive"], str(r["params"]), f"{r['reward']:.2f}"]
+        lines.append("| " + " | ".join(cells + [cell(r) for cell in columns.values()]) + " |")
+    return "\n".join(lines)
+
+
 def emit(text: str, out: Path | None) -> int:
     """Print a probe's markdown and write it to `out` as well, if given; exit status 0."""
     print(text)

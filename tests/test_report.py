@@ -831,8 +831,9 @@ def test_agent_peg_door_and_cleanup_probes_on_real_runs(tmp_path: Path) -> None:
     bench/door_latch.py on a real Door run: the hinge it reads is the one robosuite's
     success test reads (open past 0.3 rad). bench/cleanup_legs.py on a real Cleanup run:
     success exactly when both legs it reads hold (spam in the bin, jello at the corner). A
-    run of another task is refused by each. The probe's raw task logits: past the clamp
-    where the checkpoint's bias puts them."""
+    run of another task is refused by each; their shared call table (probe_agent.call_table)
+    shows every N-th call and the last. The probe's raw task logits: past the clamp where
+    the checkpoint's bias puts them."""
     from maple_cli import run_folder as rf
 
     sys.path.insert(0, str(ROOT / "bench"))
@@ -872,6 +873,12 @@ def test_agent_peg_door_and_cleanup_probes_on_real_runs(tmp_path: Path) -> None:
         assert all(r["success"] == (r["hinge"] > 0.3) for r in rows)
         assert all(0 <= r["dist"] < 1 and abs(r["latch"]) < 3.2 for r in rows)
         assert door_latch.summary(rows).startswith(f"{len(rows)} calls")
+        table = probe_agent.call_table(rows, {"hinge": lambda r: f"{r['hinge']:+.3f}"}, 2)
+        lines = table.splitlines()
+        assert lines[:2] == ["| call | primitive | params | reward | hinge |", "|---" * 5 + "|"]
+        shown = sorted(set(range(0, len(rows), 2)) | {len(rows) - 1})
+        assert [int(line.split("|")[1]) for line in lines[2:]] == shown
+        assert lines[-1].endswith(f"| {rows[-1]['hinge']:+.3f} |")
     with pytest.raises(SystemExit, match="Door's"):
         door_latch.traces(lift, [7])
     cleanup = cleanup_legs.traces(smoke_run("cleanup", tmp_path), [7, 8])
