@@ -149,9 +149,12 @@ agent:
     affordance_high: 0.9
     atomic_calls: 10
   backup_entropy: false
+  n_critics: 2
   critic_layer_norm: true
+  mask_unused_params: true
   clip_target: false
   logits_clamp: 10.0
+  logits_clamp_mode: relative
   log_std_bounds:
   - -20.0
   - 2.0
