@@ -116,7 +116,7 @@ agent:
   tau: 0.005
   gamma: 0.99
   reward_scale: 1.0
-  task_entropy_factor: 0.75
+  task_entropy_factor: 0.375
   param_entropy_target: null
   high_entropy:
     epochs: 20
@@ -142,19 +142,22 @@ agent:
     affordance_high: 0.9
     atomic_calls: 10
   backup_entropy: false
+  n_critics: 2
   critic_layer_norm: true
+  mask_unused_params: true
   clip_target: false
   logits_clamp: 10.0
+  logits_clamp_mode: relative
   log_std_bounds:
   - -20.0
   - 2.0
   init_w: 0.001
   max_calls: 150
 train:
-  epochs: 130
+  epochs: 195
   warmup_steps: 3000
   expl_steps_per_epoch: 1500
-  train_steps_per_epoch: 750
+  train_steps_per_epoch: 500
   checkpoint_every: 5
   demos:
     episodes: 0
