@@ -55,7 +55,7 @@ budgets:
       eval: {every: 3, episodes: 10, final_episodes: 20}
   cpu:
     description: >-
-      CANDIDATE, under search (issue #14; docs/cpu_budget.md): MAPLE on one core of this
+      The table's budget (issue #14; search in docs/cpu_budget.md): MAPLE on one core of this
       2-core machine in under two hours. 256x256 networks (paper), batch 256, lr 1e-3, the
       temperatures at 3e-3, Polyak 5e-3, 1 gradient step per 2 atomic steps, a 3000-step
       warm-up, the high-initial-entropy phase for the first 20 of 130 epochs, no entropy
