@@ -26,6 +26,7 @@ import torch
 from maple_cli import run_folder as rf
 from maple_cli.agents import make_agent
 from maple_cli.agents.networks import tanh_gaussian
+from maple_cli.agents.sketch import SketchWalk
 from maple_cli.envs.factory import build_env
 from maple_cli.runner import saved_spec
 
@@ -92,10 +93,12 @@ def greedy_episodes(
     """One deterministic episode of a run's last checkpoint per seed, one row per call:
     primitive, used parameters, reward and task success, plus what `row(env, agent, obs, a,
     x)` returns after the call (`obs`: the state the call started from). `override(env,
-    obs, call, a, x) -> (a, x)` may replace the policy's call before it is made. The checkpoint
-    is read and the task built once for all seeds; a run of another task is refused."""
+    obs, call, a, x) -> (a, x)` may replace the policy's call before it is made. A run with a
+    fixed sketch (`--sketch`) walks it, as its evaluation episodes do. The checkpoint is read
+    and the task built once for all seeds; a run of another task is refused."""
     with opened_run(folder, env_name) as (spec, env, agent, _):
-        return play_greedy(env, agent, spec.agent.max_calls, seeds, row, override)
+        walk = SketchWalk(spec.agent.sketch, env.names) if spec.agent.sketch.primitives else None
+        return play_greedy(env, agent, spec.agent.max_calls, seeds, row, override, walk)
 
 
 @contextmanager
@@ -120,14 +123,20 @@ def play_greedy(
     seeds: list[int],
     row: Callable[..., dict],
     override: Callable[..., tuple] | None = None,
+    walk: SketchWalk | None = None,
 ) -> dict[int, list[dict]]:
-    """The episodes of `greedy_episodes` with a task and an agent already at hand."""
+    """The episodes of `greedy_episodes` with a task and an agent already at hand; with
+    `walk`, the fixed sketch chooses each primitive and its end ends the episode (the
+    runner's rule)."""
     out: dict[int, list[dict]] = {}
     for seed in seeds:
         rows = out[seed] = []
         obs = env.reset(seed)
+        if walk is not None:
+            walk.reset()
         for call in range(max_calls):
-            a, x = agent.act(obs, call, deterministic=True)
+            forced = walk.current() if walk is not None else None
+            a, x = agent.act(obs, call, deterministic=True, primitive=forced)
             if override is not None:
                 a, x = override(env, obs, call, a, x)
             before = obs
@@ -137,11 +146,14 @@ def play_greedy(
                     "primitive": env.names[a],
                     "params": [round(float(v), 2) for v in x[: env.param_dims[a]]],
                     "reward": float(r),
+                    "affordance": float(info["affordance"]),
                     **row(env, agent, before, a, x),
                     "success": env.task_success(),
                 }
             )
-            if done or info.get("discard"):
+            if walk is not None and not info.get("discard"):
+                walk.advance(float(info["affordance"]))
+            if done or info.get("discard") or (walk is not None and walk.current() is None):
                 break
     return out
 

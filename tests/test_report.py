@@ -1174,3 +1174,61 @@ def test_forced_call_replays_the_greedy_episode_with_one_call_replaced(tmp_path:
     assert "misranked" in forced_call.render(run, "release", out)
     assert forced_call.main([str(run), "--primitive", "relese"]) == 2
     assert forced_call.main([str(tmp_path / "none"), "--primitive", "release"]) == 2
+
+
+def test_pick_place_trace_walks_a_sketch_run_as_its_evaluation_did(tmp_path: Path) -> None:
+    """bench/pick_place_trace.py on a real (short) PickPlaceBread run with a fixed sketch:
+    replayed from its final evaluation's reset seed, the greedy walk calls the primitives
+    the run's own final evaluation logged, in order (probe_agent's walk is the runner's);
+    success holds exactly when the probe reads the loaf in its quadrant with the gripper
+    beyond REACH_CLEAR (robosuite's test); the outcome classes on hand-made rows; a run of
+    another task and a folder without a checkpoint are refused."""
+    from test_runner import SHORT
+
+    from maple_cli.cli import app
+    from maple_cli.logging.readers import read_episodes
+
+    sys.path.insert(0, str(ROOT / "bench"))
+    try:
+        import pick_place_trace as ppt
+    finally:
+        sys.path.pop(0)
+    sketch = ["grasp", "reach", "release"]
+    (tmp_path / "sketch.yaml").write_text(f"sketch: {sketch}\n")
+    args = ["run", "specs/transfer/pick_place_bread.yaml", "--budget", "smoke", "--no-progress",
+            "--runs-dir", str(tmp_path), "--sketch", str(tmp_path / "sketch.yaml")]  # fmt: skip
+    for o in [*SHORT, "task.horizon=150"]:
+        args += ["--set", o]
+    r = CliRunner().invoke(app, args)
+    assert r.exit_code == 0, r.output
+    run = tmp_path / "pick_place_bread" / "maple_sketch" / "seed_0"
+    final = read_episodes(run, ["eval"]).episodes[-1]  # the final evaluation's one episode
+    rows = ppt.traces(run, "PickPlaceBread", [final["seed"]])[final["seed"]]
+    called = [r["primitive"] for r in rows]
+    assert called[: len(final["sketch"])] == final["sketch"]
+    assert len(called) - len(final["sketch"]) in (0, 1)  # a last call past the budget: not logged
+    assert called[0] == "grasp" and "atomic" not in called[: called.index("release")]
+    for row in rows:
+        assert row["success"] == (row["in_quadrant"] and row["gripper"] > ppt.REACH_CLEAR)
+        assert 0.7 < row["z"] < 1.5 and 0 <= row["gripper"] < 1.5
+    assert ppt.outcome(rows) in ppt.CLASSES
+
+    def rows_of(*states: tuple) -> list[dict]:
+        keys = ("held", "in_quadrant", "gripper", "success")
+        return [dict(zip(keys, s, strict=True)) for s in states]
+
+    assert ppt.outcome(rows_of((0, 0, 0.3, 0), (0, 0, 0.3, 0))) == "never held"
+    assert ppt.outcome(rows_of((0, 0, 0.1, 0), (1, 0, 0.0, 0), (0, 0, 0.1, 0))) == (
+        "let go outside its quadrant"
+    )
+    assert ppt.outcome(rows_of((1, 0, 0.0, 0), (1, 1, 0.0, 0))) == "still held at the end"
+    assert ppt.outcome(rows_of((1, 0, 0.0, 0), (0, 1, 0.03, 0))) == (
+        "in place, gripper within reach"
+    )
+    assert ppt.outcome(rows_of((1, 0, 0.0, 0), (0, 1, 0.03, 1))) == "success"
+    assert ppt.outcome(rows_of((1, 0, 0.0, 0), (0, 1, 0.2, 0))) == "other"
+    lift = smoke_run("lift", tmp_path / "lift")
+    with pytest.raises(SystemExit, match="PickPlace's"):
+        ppt.main([str(lift)])
+    (run / "checkpoints" / "latest.pt").unlink()
+    assert ppt.main([str(run)]) == 2
