@@ -138,6 +138,18 @@ def test_numbers_on_known_runs(runs: Path) -> None:
     assert s.mean == pytest.approx([27.5, 52.5, 77.5]) and s.steps == c.steps
     assert s.std == pytest.approx([2.5 * math.sqrt(2 / 3)] * 3)
 
+    # steps to a level: success 25+2.5s, 50+2.5s, 75+2.5s % at 1000 (e + 1) + s steps
+    eff = rep.efficiency[("Lift", "maple")]
+    assert eff.seeds == 3 and sorted(eff.levels) == [10, 40, 60, 80]
+    assert eff.levels[10].values == [1000.0, 1001.0, 1002.0]
+    assert eff.levels[40].values == [2000.0, 2001.0, 2002.0]  # 27.5% < 40 at the first
+    assert eff.levels[60].values == [3000.0, 3001.0, 3002.0]
+    assert eff.levels[80].values == [3002.0] and eff.levels[80].seeds == [2]  # 80% exactly
+    lift_atomic = rep.efficiency[("Lift", "atomic")]  # 12.5-20%: 10% only
+    assert lift_atomic.levels[10].n == 2 and lift_atomic.levels[40].n == 0
+    assert rep.efficiency[("Door", "atomic")].seeds == 2  # the killed seed's evaluations count
+    assert ("Door", "flat") not in rep.efficiency  # no evaluation logged
+
     # per seed: 1.0 (identical), 0.0 (disjoint), 0.5 (grasp + unique atomic)
     fc = rep.fcomp[("Lift", "maple")]
     assert fc.values == pytest.approx([1.0, 0.0, 0.5]) and fc.mean == pytest.approx(0.5)
@@ -236,6 +248,9 @@ def test_every_output_format(runs: Path, tmp_path: Path, cli: typer.Typer) -> No
     assert "| Flat | – | – | – |" in md
     assert "| MAPLE | 0.50 ± 0.41 (3) | 1.00 ± 0.00 (2) |" in md
     assert "![curves_Lift](curves_Lift.png)" in md
+    assert "| Lift | MAPLE | 1k ± 0k (3/3) | 2k ± 0k (3/3) | 3k ± 0k (3/3) | 3k ± 0k (1/3) |" in md
+    assert "| Lift | Atomic | 1k ± 0k (2/2) | – (0/2) | – (0/2) | – (0/2) |" in md
+    assert "Atomic steps to a success level" in r.stdout
 
     r = CliRunner().invoke(cli, ["report", str(runs), "--format", "json", "--no-files"])
     assert r.exit_code == 0, r.output
@@ -244,6 +259,12 @@ def test_every_output_format(runs: Path, tmp_path: Path, cli: typer.Typer) -> No
     assert cells[("Lift", "maple")]["n"] == 3 and cells[("Lift", "maple")]["mean"] == 90.0
     assert doc["curves"]["Lift"]["maple"]["mean"] == [11.0, 21.0, 31.0]
     assert doc["success_curves"]["Lift"]["maple"]["mean"] == pytest.approx([27.5, 52.5, 77.5])
+    levels = {(c["task"], c["method"], c["level"]): c for c in doc["steps_to_level"]}
+    assert levels[("Lift", "maple", 80)]["values"] == [3002.0]
+    assert levels[("Lift", "maple", 80)]["of_seeds"] == 3
+    assert (
+        levels[("Lift", "atomic", 80)]["n"] == 0 and levels[("Lift", "atomic", 80)]["mean"] is None
+    )
     assert any("killed" in h for h in doc["health"])
     r = CliRunner().invoke(cli, ["report", str(runs), "--json", "--no-files"])
     assert r.exit_code == 0 and json.loads(r.stdout) == doc
@@ -254,6 +275,11 @@ def test_every_output_format(runs: Path, tmp_path: Path, cli: typer.Typer) -> No
                 and x["metric"] == "success_rate_pct")  # fmt: skip
     assert float(lift["mean"]) == 90.0 and lift["n_seeds"] == "3" and lift["seeds"] == "0 1 2"
     assert any(x["metric"] == "f_comp" for x in rows)
+    to80 = [x for x in rows if x["metric"] == "atomic_steps_to_80pct"]
+    assert [(x["task"], x["method"], x["seeds"]) for x in to80] == [
+        ("Door", "MAPLE", "0 1"),  # 40 / 40 = 100%, 60 / 40 = 150%
+        ("Lift", "MAPLE", "2"),
+    ]
 
     r = CliRunner().invoke(cli, ["report", str(runs), "-f", "markdown", "--no-files"])
     assert r.exit_code == 0 and r.stdout.startswith("# MAPLE results")

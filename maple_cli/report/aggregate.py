@@ -77,6 +77,20 @@ class Curve:
 
 
 @dataclass
+class Efficiency:
+    """Per success level (%): the atomic steps of each seed's first evaluation at or above
+    it (seeds that never got there left out), and how many seeds were asked."""
+
+    levels: dict[int, Stat]
+    seeds: int
+
+
+LEVELS = (10, 40, 60, 80)
+"""Success levels (%) of the steps-to-level table: how sample-efficient a method is, the
+measure of the paper's transfer claim (over 5x) read off the evaluations' success curve."""
+
+
+@dataclass
 class Sketches:
     top: list[tuple[list[str], int]]
     solved: int
@@ -118,6 +132,8 @@ class Report:
     curves)."""
     success_curves: dict[str, dict[str, Curve]] = field(default_factory=dict)
     """The same for the evaluations' success rate (%), what the table reports at the end."""
+    efficiency: dict[tuple[str, str], Efficiency] = field(default_factory=dict)
+    """Per (task, method): atomic steps to each of LEVELS."""
     fcomp: dict[tuple[str, str], Stat] = field(default_factory=dict)
     sketches: dict[tuple[str, str], Sketches] = field(default_factory=dict)
     skills: dict[tuple[str, str], list[SkillRow]] = field(default_factory=dict)
@@ -189,6 +205,28 @@ def learning_curves(
             [len(y) for y in ys], len(group),
         )  # fmt: skip
     return dict(out)
+
+
+def steps_to_levels(
+    runs: list[Run], col: dict[str, str], levels: tuple[int, ...] = LEVELS
+) -> dict[tuple[str, str], Efficiency]:
+    """Per (task, method) over the seeds with evaluations: the atomic steps of each seed's
+    first evaluation whose success rate reaches each level (the final evaluation is not one
+    of them: it is the table's)."""
+    out: dict[tuple[str, str], Efficiency] = {}
+    for r in sorted(runs, key=lambda r: r.seed):
+        rows = [m for m in r.metrics if finite_number(m.get("success_rate"))]
+        if not rows:
+            continue
+        key = (col[r.label], r.baseline)
+        eff = out.setdefault(key, Efficiency({lv: Stat([], []) for lv in levels}, 0))
+        eff.seeds += 1
+        for lv, stat in eff.levels.items():
+            hit = next((m for m in rows if 100.0 * float(m["success_rate"]) >= lv - 1e-9), None)
+            if hit is not None:
+                stat.values.append(float(hit["atomic_steps"]))
+                stat.seeds.append(r.seed)
+    return out
 
 
 def compositionality(
@@ -299,6 +337,7 @@ def build_report(
         _add_paper(rep)
     rep.curves = learning_curves(runs, col)
     rep.success_curves = learning_curves(runs, col, "success_rate", 100.0)
+    rep.efficiency = steps_to_levels(runs, col)
     rep.fcomp, rep.sketches, notes = compositionality(runs, col, top)
     rep.skills = skill_rows(runs, col)
     rep.warnings += notes

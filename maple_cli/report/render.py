@@ -12,7 +12,7 @@ from typing import Any
 from rich.console import Console
 from rich.table import Table
 
-from maple_cli.report.aggregate import SKILLS_PREFIX, Report, Stat, method_name
+from maple_cli.report.aggregate import LEVELS, SKILLS_PREFIX, Report, Stat, method_name
 from maple_cli.report.compositionality import show
 from maple_cli.report.paper import PAPER_SEEDS
 
@@ -59,6 +59,27 @@ def success_rows(rep: Report) -> list[list[str]]:
     return rows
 
 
+def efficiency_rows(rep: Report) -> list[list[str]]:
+    """(task, method, one cell per level) rows: thousands of atomic steps to the level,
+    mean ± std over the seeds that reached it, and how many of the seeds did."""
+    rows = []
+    for t in rep.tasks:
+        for m in rep.methods:
+            eff = rep.efficiency.get((t, m))
+            if eff is None:
+                continue
+            cells = []
+            for lv in LEVELS:
+                s = eff.levels[lv]
+                text = f"{s.mean / 1e3:.0f}k ± {s.std / 1e3:.0f}k" if s.n else DASH
+                cells.append(f"{text} ({s.n}/{eff.seeds})")
+            rows.append([t, method_name(m), *cells])
+    return rows
+
+
+EFFICIENCY_HEADER = ["Task", "Method", *(f"{lv}%" for lv in LEVELS)]
+
+
 def fcomp_rows(rep: Report) -> list[list[str]]:
     return [
         [method_name(m)] + [cell(rep.fcomp.get((t, m)), 2) for t in rep.tasks]
@@ -96,6 +117,12 @@ FCOMP_NOTE = (
     "per seed, then mean ± std over seeds."
 )
 
+EFFICIENCY_NOTE = (
+    "Atomic steps (thousands) to each seed's first evaluation with at least that success "
+    "rate: mean ± std over the seeds that reached it; in brackets, how many of the seeds "
+    "did. A ratio of two rows is how many times fewer steps one method needs."
+)
+
 NO_FCOMP = (
     "Compositionality f_comp: not defined yet (no seed has two solved final-evaluation episodes)."
 )
@@ -112,6 +139,15 @@ def print_table(rep: Report, figures: list[Path], console: Console) -> None:
     console.print(SUCCESS_NOTE, style="dim")
     if rep.paper:
         console.print(PAPER_NOTE, style="dim")
+    rows = efficiency_rows(rep)
+    if rows:
+        t = Table(title="Atomic steps to a success level", title_justify="left")
+        for h in EFFICIENCY_HEADER:
+            t.add_column(h, justify="left" if h in ("Task", "Method") else "right")
+        for row in rows:
+            t.add_row(*row)
+        console.print(t)
+        console.print(EFFICIENCY_NOTE, style="dim")
     rows = fcomp_rows(rep)
     if rows:
         t = Table(title="Compositionality f_comp", title_justify="left")
@@ -179,6 +215,11 @@ def to_markdown(rep: Report, figures: list[Path], base: Path | None = None) -> s
             rel = f.relative_to(base) if base is not None and f.is_relative_to(base) else f
             out.append(f"![{f.stem}]({rel.as_posix()})")
         out.append("")
+    rows = efficiency_rows(rep)
+    if rows:
+        out += ["## Atomic steps to a success level", ""]
+        out += _md_table(EFFICIENCY_HEADER, rows, 2)
+        out += ["", EFFICIENCY_NOTE, ""]
     rows = fcomp_rows(rep)
     out += ["## Compositionality", ""]
     if rows:
@@ -204,7 +245,9 @@ def to_markdown(rep: Report, figures: list[Path], base: Path | None = None) -> s
 
 
 def _stat(s: Stat) -> dict[str, Any]:
-    return {"mean": s.mean, "std": s.std, "n": s.n, "seeds": s.seeds, "values": s.values}
+    """A Stat as plain data; mean and std null when no seed has a value."""
+    mean, std = (s.mean, s.std) if s.n else (None, None)
+    return {"mean": mean, "std": std, "n": s.n, "seeds": s.seeds, "values": s.values}
 
 
 def to_dict(rep: Report, figures: list[Path]) -> dict[str, Any]:
@@ -223,6 +266,11 @@ def to_dict(rep: Report, figures: list[Path]) -> dict[str, Any]:
         ],
         "paper_average": [
             {"method": m, "mean": v, "tasks": n} for m, (v, n) in rep.paper_average.items()
+        ],
+        "steps_to_level": [
+            {"task": t, "method": m, "level": lv, "of_seeds": eff.seeds, **_stat(s)}
+            for (t, m), eff in sorted(rep.efficiency.items())
+            for lv, s in eff.levels.items()
         ],
         "compositionality": [
             {"task": t, "method": m, **_stat(s)} for (t, m), s in sorted(rep.fcomp.items())
@@ -295,4 +343,8 @@ def to_csv(rep: Report) -> str:
         for t in rep.tasks:
             if (t, m) in rep.fcomp:
                 row("f_comp", t, m, rep.fcomp[(t, m)])
+    for (t, m), eff in sorted(rep.efficiency.items()):
+        for lv, s in eff.levels.items():
+            if s.n:
+                row(f"atomic_steps_to_{lv}pct", t, m, s)
     return buf.getvalue()
