@@ -150,8 +150,16 @@ def test_a_run_without_a_solved_episode_gives_no_sketch(tmp_path: Path) -> None:
     assert r.exit_code == 2 and "no solved episode" in r.stderr, r.output
 
 
-def test_the_shipped_paper_sketch_reads() -> None:
+def test_the_shipped_sketches_read() -> None:
+    """The paper's sketch; the one taken from the table's PickPlaceCan MAPLE seed 1 is what
+    `--sketch` reads from that committed record (its medoid); its one-grasp variant is it
+    with the repeated grasp as one entry."""
     from maple_cli.cli.run import read_sketch
 
-    path = Path(__file__).resolve().parents[1] / "specs/transfer/sketches/pick_place_can_paper.yaml"
-    assert read_sketch(path) == ["grasp", "reach", "release"]
+    root = Path(__file__).resolve().parents[1]
+    sketches = root / "specs/transfer/sketches"
+    assert read_sketch(sketches / "pick_place_can_paper.yaml") == ["grasp", "reach", "release"]
+    table = read_sketch(sketches / "pick_place_can_table_s1.yaml")
+    assert table == read_sketch(root / "bench/results/table/pick_place_can/maple/seed_1")
+    assert table[:2] == ["grasp", "grasp"]
+    assert read_sketch(sketches / "pick_place_can_table_s1_one_grasp.yaml") == table[1:]
