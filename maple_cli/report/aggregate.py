@@ -211,8 +211,8 @@ def steps_to_levels(
     runs: list[Run], col: dict[str, str], levels: tuple[int, ...] = LEVELS
 ) -> dict[tuple[str, str], Efficiency]:
     """Per (task, method) over the seeds with evaluations: the atomic steps of each seed's
-    first evaluation whose success rate reaches each level (the final evaluation is not one
-    of them: it is the table's)."""
+    first evaluation whose success rate reaches each level (metrics.jsonl's rows, the final
+    evaluation's the last of them)."""
     out: dict[tuple[str, str], Efficiency] = {}
     for r in sorted(runs, key=lambda r: r.seed):
         rows = [m for m in r.metrics if finite_number(m.get("success_rate"))]
