@@ -222,6 +222,7 @@ def steps_to_levels(
         eff = out.setdefault(key, Efficiency({lv: Stat([], []) for lv in levels}, 0))
         eff.seeds += 1
         for lv, stat in eff.levels.items():
+            # 1e-9: a rate times 100 can fall a float's width short (0.29 * 100 < 29)
             hit = next((m for m in rows if 100.0 * float(m["success_rate"]) >= lv - 1e-9), None)
             if hit is not None:
                 stat.values.append(float(hit["atomic_steps"]))
