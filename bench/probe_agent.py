@@ -151,10 +151,12 @@ def play_greedy(
                     "success": env.task_success(),
                 }
             )
-            if walk is not None and not info.get("discard"):
-                walk.advance(float(info["affordance"]))
-            if done or info.get("discard") or (walk is not None and walk.current() is None):
+            if done or info.get("discard"):
                 break
+            if walk is not None:
+                walk.advance(float(info["affordance"]))
+                if walk.current() is None:
+                    break
     return out
 
 
